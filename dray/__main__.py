@@ -1,0 +1,4 @@
+from dray.cli.main import main
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""dray.models: the shipped ONNX surrogate models and their model cards (package data)."""

@@ -1,0 +1,44 @@
+"""dray.physics: the full simulator of Class-8 drayage trucks (ground truth).
+
+Public API::
+
+    make_vehicle, Vehicle, Settings, Simulation, simulate, simulate_batch, TripResult
+    Route, DriveCycle, read_geojson, parse_geojson, read_cycle, make_cycle, flat_route
+    Weather, load_truck, load_cell, load_driver, load_road_load
+    performance_table
+
+See ``../shared/design/physics.md`` for the specification.
+"""
+
+from .errors import DrayError, DrayUsageError, DrayWarning, ParameterError, RouteError, ScenarioError
+from .params import load_cell, load_driver, load_road_load, load_truck
+from .route import (
+    DriveCycle,
+    Route,
+    build_route,
+    flat_route,
+    make_cycle,
+    parse_geojson,
+    read_cycle,
+    read_geojson,
+)
+from .simulate import (
+    CONFIGS,
+    Settings,
+    Simulation,
+    TripResult,
+    Vehicle,
+    gross_mass_limit_kg,
+    make_vehicle,
+    simulate,
+    simulate_batch,
+)
+from .weather import Weather
+
+__all__ = [
+    "CONFIGS", "DrayError", "DrayUsageError", "DrayWarning", "DriveCycle", "ParameterError",
+    "Route", "RouteError", "ScenarioError", "Settings", "Simulation", "TripResult", "Vehicle",
+    "Weather", "build_route", "flat_route", "gross_mass_limit_kg", "load_cell", "load_driver",
+    "load_road_load", "load_truck", "make_cycle", "make_vehicle", "parse_geojson", "read_cycle",
+    "read_geojson", "simulate", "simulate_batch",
+]

@@ -1,0 +1,61 @@
+"""Duty-cycle auxiliary loads (Gao et al. 2014), physics.md section 7.
+
+Each auxiliary switches on for ``duty * period`` seconds of every period
+(fixed phase per item, so runs are reproducible and the transient peaks of
+several items can coincide).  Continuous items draw their power all the time.
+Temperature-dependent items (HVAC, air brake) get the duty that makes their
+time average equal the ambient-temperature load curve.
+
+Derivation of the HVAC load curves shipped in the truck files:
+
+* Day-cab heat transfer ``UA ~ 100 W/K`` including ventilation air (NREL
+  CoolCab day-cab thermal-load studies report 60-120 W/K), cab set point
+  21 degC, 1.5 kW solar load at noon in the cooling season, 0.3 kW blower.
+* Electric truck: heating ``UA (21 - T)`` from a PTC/heat-pump loop at an
+  effective COP of 1 in the cold (a heat pump's gain largely vanishes below
+  0 degC), cooling ``(UA (T - 21) + 1.5 kW) / COP 2.5`` by the electric
+  compressor: 0.3 kW near 20 degC, 4.4 kW at -20 degC, 1.4 kW at 35 degC.
+* Diesel truck: cab heat is engine coolant waste heat, so only the blower and
+  the defrost compressor run in the cold (0.55-0.9 kW below 0 degC); cooling
+  by the belt-driven compressor at COP 2.2, 1.9 kW of shaft power at 35 degC.
+
+Air-brake compressor duty rises from the nominal 5 % at 20 degC to 12 % at
+-30 degC (air-dryer purge and seal leakage increase in the cold).
+"""
+
+from __future__ import annotations
+
+from ._jit import jit
+from .interp import interp1
+
+
+@jit
+def duty_on(t, period, duty, phase):
+    """1.0 while a periodic item is on at time t, else 0.0 (duty in 0..1)."""
+    if duty >= 1.0:
+        return 1.0
+    if duty <= 0.0:
+        return 0.0
+    x = (t / period + phase) % 1.0
+    return 1.0 if x < duty else 0.0
+
+
+@jit
+def duty_for_average(p_avg, p_on):
+    """Duty cycle that gives time-averaged power p_avg from an item drawing p_on when on."""
+    if p_on <= 0.0:
+        return 0.0
+    d = p_avg / p_on
+    return 1.0 if d > 1.0 else (0.0 if d < 0.0 else d)
+
+
+@jit
+def hvac_average_power(t_amb_c, temps, loads):
+    return interp1(t_amb_c, temps, loads)
+
+
+@jit
+def periodic_power(t, p_on, period, duty, phase):
+    return p_on * duty_on(t, period, duty, phase)
+
+

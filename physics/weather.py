@@ -1,0 +1,98 @@
+"""Weather along a route: ambient temperature, air pressure/density, wind.
+
+Uniform values or arrays given per route grid point.  When only temperature
+is known, pressure follows the ISA barometric formula at the route's
+elevation and density the ideal-gas law of (optionally humid) air.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ScenarioError, check_range
+from .road import T0_K, air_density, pressure_at_elevation
+
+TEMP_RANGE_C = (-50.0, 60.0)
+PRESSURE_RANGE_PA = (50_000.0, 110_000.0)
+DENSITY_RANGE = (0.6, 1.6)
+WIND_RANGE_MPS = (0.0, 40.0)
+
+
+@dataclass(frozen=True)
+class Weather:
+    """Weather for one trip.  Scalars apply along the whole route; arrays per grid point.
+
+    ``wind_from_deg`` is the meteorological direction the wind blows from
+    (0 = from north, 90 = from east).  Give ``air_density_kgm3`` to fix the
+    density, or ``pressure_pa`` (station pressure), or neither (ISA pressure
+    at the route's elevation with ``sea_level_pressure_pa``).
+    """
+
+    temp_c: float | np.ndarray = 25.0
+    pressure_pa: float | np.ndarray | None = None
+    air_density_kgm3: float | np.ndarray | None = None
+    wind_mps: float | np.ndarray = 0.0
+    wind_from_deg: float | np.ndarray = 0.0
+    relative_humidity: float = 0.0
+    sea_level_pressure_pa: float = 101_325.0
+
+    def __post_init__(self) -> None:
+        _check("ambient temperature", self.temp_c, *TEMP_RANGE_C, "degC")
+        if self.pressure_pa is not None:
+            _check("air pressure", self.pressure_pa, *PRESSURE_RANGE_PA, "Pa")
+        if self.air_density_kgm3 is not None:
+            _check("air density", self.air_density_kgm3, *DENSITY_RANGE, "kg/m^3")
+        if self.pressure_pa is not None and self.air_density_kgm3 is not None:
+            raise ScenarioError("give either air pressure or air density, not both")
+        _check("wind speed", self.wind_mps, *WIND_RANGE_MPS, "m/s")
+        _check("wind direction", self.wind_from_deg, -360.0, 360.0, "deg")
+        check_range("relative humidity", self.relative_humidity, 0.0, 1.0)
+        check_range("sea-level pressure", self.sea_level_pressure_pa, *PRESSURE_RANGE_PA, "Pa")
+
+    def on_grid(self, elevation_m: np.ndarray) -> dict[str, np.ndarray]:
+        """Arrays on a route grid: temp_k, rho_kgm3, wind_mps, wind_from_rad."""
+        n = elevation_m.size
+        temp_k = _arr(self.temp_c, n, "temp_c") + T0_K
+        if self.air_density_kgm3 is not None:
+            rho = _arr(self.air_density_kgm3, n, "air_density_kgm3")
+        else:
+            if self.pressure_pa is not None:
+                p = _arr(self.pressure_pa, n, "pressure_pa")
+            else:
+                p = np.asarray(pressure_at_elevation(elevation_m, self.sea_level_pressure_pa),
+                               float) * np.ones(n)
+            rho = np.asarray(air_density(temp_k, p, self.relative_humidity), float) * np.ones(n)
+        return {"temp_k": temp_k, "rho_kgm3": rho,
+                "wind_mps": _arr(self.wind_mps, n, "wind_mps"),
+                "wind_from_rad": np.radians(_arr(self.wind_from_deg, n, "wind_from_deg"))}
+
+    @property
+    def mean_temp_c(self) -> float:
+        return float(np.mean(self.temp_c))
+
+
+def _check(name: str, value, low: float, high: float, unit: str) -> None:
+    a = np.atleast_1d(np.asarray(value, dtype=float))
+    if a.size == 0 or not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > high):
+        bad = a[~np.isfinite(a) | (a < low) | (a > high)]
+        shown = bad[0] if bad.size else value
+        raise ScenarioError(f"{name} = {shown:g} {unit} is outside the valid range "
+                            f"{low:g}..{high:g} {unit}")
+
+
+def _arr(value, n: int, name: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return np.full(n, float(a))
+    if a.shape != (n,):
+        raise ScenarioError(f"weather {name} has {a.size} values; the route grid has {n} points")
+    return a.astype(float)
+
+
+def headwind_component(wind_mps, wind_from_rad, heading_rad):
+    """Wind component against the direction of travel [m/s] (positive = headwind)."""
+    return np.asarray(wind_mps) * np.cos(np.asarray(wind_from_rad) - np.asarray(heading_rad))
+
+
