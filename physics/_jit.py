@@ -3,9 +3,42 @@
 All component functions are scalar, side-effect free and written so numba can
 compile them (``njit``); the simulation kernel inlines them into one loop.
 They stay callable from Python with plain floats for tests and exploration.
+
+Compiled code is cached on disk.  numba invalidates a cached function only
+when its *own* file changes, not when a component it inlines from another
+file does, so the cache lives in a folder named after a hash of all physics
+sources: any edit to the physics gets a fresh cache.  The folder is
+``$NUMBA_CACHE_DIR/dray-<hash>`` or ``~/.cache/dray/numba-<hash>``.
 """
 
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
 from numba import njit as _njit
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    h.update(numba.__version__.encode())
+    return h.hexdigest()[:12]
+
+
+def _cache_dir() -> str:
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        return str(Path(base) / f"dray-{_source_hash()}")
+    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    return str(root / "dray" / f"numba-{_source_hash()}")
+
+
+numba.config.CACHE_DIR = _cache_dir()
 
 
 def jit(fn):

@@ -118,48 +118,59 @@ def fuel_rate(omega, torque, s0, ds, ns, t0, dtq, nt, table):
 @jit
 def select_gear(gear, omega_wheel, force_req, pedal, ratios, fd, eff, eff_fd, r_w,
                 up_light, up_full, down_light, down_full, omega_max, omega_idle,
-                fl_speeds, fl_torques, t_aux):
+                fl_speeds, fl_torques, t_aux, v_drop, force_res, t_in_max, reserve, accel):
     """Speed/load shift schedule with hysteresis; returns the new gear index (0-based).
 
     Upshift above an rpm that rises with pedal (economy at light pedal,
-    performance at full pedal) if the next gear still delivers the demanded
-    force; downshift below a pedal-dependent lugging speed, or when the demand
-    exceeds what the current gear gives and the lower gear gives more.  The
-    caller enforces the minimum time between shifts (no hunting).
+    performance at full pedal) when the next gear, at the speed left after the
+    shift's torque interruption (``v_drop`` lost), still runs above the
+    downshift speed and gives the demanded force, or at least the road load
+    ``force_res`` plus an acceleration ``reserve`` [N].  Downshift
+    while the truck is not gaining speed (``accel`` <= 0.05 m/s^2): below a
+    pedal-dependent lugging speed, or for more force when the demand exceeds
+    the current gear and the lower gear would not immediately upshift again.  The caller enforces the minimum time between shifts.
     """
     n = ratios.shape[0]
     up = up_light + (up_full - up_light) * pedal
     down = down_light + (down_full - down_light) * pedal
     w_cur = omega_wheel * ratios[gear] * fd
     f_cur = _gear_force(gear, omega_wheel, ratios, fd, eff, eff_fd, r_w, omega_idle,
-                        fl_speeds, fl_torques, t_aux)
+                        fl_speeds, fl_torques, t_aux, t_in_max)
     if gear < n - 1:
-        w_next = omega_wheel * ratios[gear + 1] * fd
-        f_next = _gear_force(gear + 1, omega_wheel, ratios, fd, eff, eff_fd, r_w, omega_idle,
-                             fl_speeds, fl_torques, t_aux)
-        if w_cur > up and w_next > down + 50.0 * 2.0 * math.pi / 60.0 and f_next >= force_req:
+        w_after = omega_wheel - v_drop / r_w
+        if w_after < 0.0:
+            w_after = 0.0
+        w_next = w_after * ratios[gear + 1] * fd
+        f_next = _gear_force(gear + 1, w_after, ratios, fd, eff, eff_fd, r_w, omega_idle,
+                             fl_speeds, fl_torques, t_aux, t_in_max)
+        # the next gear must give the demand, or at least an acceleration reserve
+        want = force_req if force_req < force_res + reserve else force_res + reserve
+        if (w_cur > up and w_next > down + 50.0 * 2.0 * math.pi / 60.0 and f_next >= want):
             return gear + 1
-        if w_cur > omega_max:
+        if w_cur > omega_max and w_next > omega_idle:
             return gear + 1
     if gear > 0:
         w_low = omega_wheel * ratios[gear - 1] * fd
         if w_low < omega_max * 0.97:
-            if w_cur < down:
+            if w_cur < down and accel <= 0.05:
                 return gear - 1
             f_low = _gear_force(gear - 1, omega_wheel, ratios, fd, eff, eff_fd, r_w, omega_idle,
-                                fl_speeds, fl_torques, t_aux)
-            if force_req > f_cur and f_low > 1.02 * f_cur:
+                                fl_speeds, fl_torques, t_aux, t_in_max)
+            if (force_req > f_cur and f_low > 1.02 * f_cur and w_low < 0.95 * up
+                    and accel <= 0.05):
                 return gear - 1
     return gear
 
 
 @jit
 def _gear_force(g, omega_wheel, ratios, fd, eff, eff_fd, r_w, omega_idle, fl_speeds, fl_torques,
-                t_aux):
+                t_aux, t_in_max):
     w = omega_wheel * ratios[g] * fd
     if w < omega_idle:
         w = omega_idle
     t = full_load_torque(w, fl_speeds, fl_torques) - t_aux
+    if t > t_in_max:
+        t = t_in_max
     if t < 0.0:
         t = 0.0
     return t * ratios[g] * fd * eff[g] * eff_fd / r_w

@@ -24,6 +24,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import _jit  # noqa: F401  (chooses the compiled-code cache folder first)
+
 from . import layout as L
 from .auxiliaries import duty_for_average, duty_on
 from .battery import (
@@ -532,13 +534,13 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
 @njit(cache=True, nogil=True, parallel=True)
 def run_diesel(P, r_n, r_ds, r_z, r_alpha, r_vlim, r_env, r_head, w_temp, w_rho, w_wind,
                w_from, st_s, st_dwell, st_n, tr_v, tr_n, tr_dt, tabs, out, rec):
-    (ratios, effs, fl_w, fl_t, fs0, fds, fns, ft0, fdt, fnt, fuel, aux_w, fan_kw, hvac_kw,
+    (ratios, effs, up_full, fl_w, fl_t, fs0, fds, fns, ft0, fdt, fnt, fuel, aux_w, fan_kw, hvac_kw,
      ab_kw, ps_kw, cool_kw, oil_kw, hvac_t, hvac_load, ab_t, ab_duty) = tabs
     nb = P.shape[0]
     for b in prange(nb):
         _diesel_one(b, P[b], r_n[b], r_ds[b], r_z[b], r_alpha[b], r_vlim[b], r_env[b], r_head[b],
                     w_temp[b], w_rho[b], w_wind[b], w_from[b], st_s[b], st_dwell[b], st_n[b],
-                    tr_v[b], tr_n[b], tr_dt[b], ratios, effs, fl_w, fl_t, fs0, fds, fns, ft0, fdt,
+                    tr_v[b], tr_n[b], tr_dt[b], ratios, effs, up_full, fl_w, fl_t, fs0, fds, fns, ft0, fdt,
                     fnt, fuel, aux_w, fan_kw, hvac_kw, ab_kw, ps_kw, cool_kw, oil_kw, hvac_t,
                     hvac_load, ab_t, ab_duty, out[b], rec)
 
@@ -563,8 +565,22 @@ def _diesel_aux(t, w_eng, t_amb_c, p, aux_w, fan_kw, hvac_kw, ab_kw, ps_kw, cool
 
 
 @njit(cache=True, nogil=True)
+def _launch_gear(p, f_res, m_eq, ratios, effs, fd, r_w, w_launch, fl_w, fl_t, t_aux):
+    """Start gear: the highest of the first ``launch_gears`` that gives ``launch_accel``."""
+    t_cl = full_load_torque(w_launch, fl_w, fl_t) - t_aux
+    if t_cl > p[L.D_TINMAX]:
+        t_cl = p[L.D_TINMAX]
+    g_best = 0
+    for g in range(int(p[L.D_LGEARS])):
+        f = t_cl * ratios[g] * fd * effs[g] * p[L.D_EFD] / r_w
+        if f >= f_res + m_eq * p[L.D_LACC]:
+            g_best = g
+    return g_best
+
+
+@njit(cache=True, nogil=True)
 def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, from_a, st_s,
-                st_dwell, n_stop, tr_v, n_tr, tr_dt, ratios, effs, fl_w, fl_t, fs0, fds, fns, ft0,
+                st_dwell, n_stop, tr_v, n_tr, tr_dt, ratios, effs, up_full, fl_w, fl_t, fs0, fds, fns, ft0,
                 fdt, fnt, fuel, aux_w, fan_kw, hvac_kw, ab_kw, ps_kw, cool_kw, oil_kw, hvac_t,
                 hvac_load, ab_t, ab_duty, o, rec):
     dt = p[L.C_DT]
@@ -596,6 +612,8 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
     stuck = False
     v_max = 0.0
     pedal_last = 0.0
+    a_last = 0.0
+    last_dir = 0
     e = np.zeros(L.NO)
     z0 = z[0]
     k = 0
@@ -646,23 +664,30 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
         t_aux_est = _diesel_aux(t, w_eng, t_amb_c, p, aux_w, fan_kw, hvac_kw, ab_kw, ps_kw,
                                 cool_kw, oil_kw, hvac_t, hvac_load, ab_t, ab_duty)[0] / w_eng
         if v <= 0.05:
-            if gear != 0 and shift_left <= 0.0:
-                gear = 0
-        elif shift_left <= 0.0 and t - t_shift >= p[L.D_SHHOLD]:
+            if shift_left <= 0.0 and f_req > 0.0:
+                gear = _launch_gear(p, f_res, m_eq, ratios, effs, fd, r_w, w_launch, fl_w, fl_t,
+                                    t_aux_est)
+        elif shift_left <= 0.0 and (w_in >= w_launch or f_req <= 0.0):
             g_new = diesel_select_gear(gear, w_wheel, f_req, pedal_last, ratios, fd, effs,
-                                       p[L.D_EFD], r_w, p[L.D_UPL], p[L.D_UPF], p[L.D_DNL],
-                                       p[L.D_DNF], w_gov, w_idle, fl_w, fl_t, t_aux_est)
-            if g_new != gear:
+                                       p[L.D_EFD], r_w, p[L.D_UPL], up_full[gear], p[L.D_DNL],
+                                       p[L.D_DNF], w_gov, w_idle, fl_w, fl_t, t_aux_est,
+                                       max(f_res, 0.0) / m_eq * p[L.D_SHT], f_res,
+                                       p[L.D_TINMAX], m_eq * p[L.D_UPRES], a_last)
+            # hysteresis: a shift against the direction of the last one waits shift_hold_s
+            if g_new != gear and ((g_new - gear) * last_dir > 0 or t - t_shift >= p[L.D_SHHOLD]):
+                last_dir = 1 if g_new > gear else -1
                 gear = g_new
                 t_shift = t
                 shift_left = p[L.D_SHT]
                 e[L.O_NSHIFT] += 1.0
         lam = ratios[gear] * fd
         eta = effs[gear] * p[L.D_EFD]
-        m_eq = p[L.C_MEQ] + (p[L.D_JENG] + p[L.D_JTR]) * (lam / r_w) ** 2
+        w_in = w_wheel * lam
+        # the engine's inertia joins the vehicle only with the clutch closed
+        j_drive = p[L.D_JTR] + (p[L.D_JENG] if w_in >= w_launch else 0.0)
+        m_eq = p[L.C_MEQ] + j_drive * (lam / r_w) ** 2
         if not (v <= 0.0 and a_des <= 0.0):
             f_req = m_eq * a_des + f_res
-        w_in = w_wheel * lam
         # clutch: engaged above idle speed, slipping at launch, open at rest or while shifting
         shifting = shift_left > 0.0
         f_shift = 1.0
@@ -671,7 +696,8 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
             if f_shift < 0.0:
                 f_shift = 0.0
             shift_left -= dt
-        slipping = w_in < w_idle and f_req > 0.0
+        # launch: the clutch slips with the engine held at launch speed until it can close
+        slipping = w_in < w_launch and f_req > 0.0 and gear < int(p[L.D_LGEARS])
         if slipping:
             w_eng = w_launch
         elif w_in < w_idle:
@@ -683,6 +709,8 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
         t_aux = p_aux / w_eng
         t_full = full_load_torque(w_eng, fl_w, fl_t)
         t_clutch_max = t_full - t_aux
+        if t_clutch_max > p[L.D_TINMAX]:
+            t_clutch_max = p[L.D_TINMAX]
         if t_clutch_max < 0.0:
             t_clutch_max = 0.0
         f_trac_max = t_clutch_max * lam * eta / r_w
@@ -819,6 +847,7 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
             _record(rec, b, k, vals)
         k += 1
         t += dt
+        a_last = (v_new - v) / dt
         s = s_new
         v = v_new
         if not trace and not dwelling and err < 2.0 and err > -2.0 and acc_pedal < 0.999:

@@ -38,14 +38,14 @@ NE = NC + len(ELECTRIC)
 
 # ---- diesel scalars (after the common block)
 DIESEL = (
-    "fd", "eff_fd", "shift_t", "shift_hold", "up_light", "up_full", "down_light", "down_full",
+    "fd", "eff_fd", "shift_t", "shift_hold", "up_light", "down_light", "down_full",
     "j_eng", "j_trans", "w_idle", "w_launch", "w_gov", "fmep_a", "fmep_b", "fmep_c", "v_d",
     "lhv", "cut_margin", "fan_per", "fan_duty", "hvac_per", "ab_per", "ps_per", "ps_duty",
-    "aux_const",
+    "aux_const", "t_in_max", "launch_gears", "launch_accel", "up_reserve",
 )
-(D_FD, D_EFD, D_SHT, D_SHHOLD, D_UPL, D_UPF, D_DNL, D_DNF, D_JENG, D_JTR, D_WIDLE, D_WLAUNCH,
+(D_FD, D_EFD, D_SHT, D_SHHOLD, D_UPL, D_DNL, D_DNF, D_JENG, D_JTR, D_WIDLE, D_WLAUNCH,
  D_WGOV, D_FA, D_FB, D_FC, D_VD, D_LHV, D_CUTM, D_FANPER, D_FANDUTY, D_HVACPER, D_ABPER, D_PSPER,
- D_PSDUTY, D_AUXCONST) = range(NC, NC + len(DIESEL))
+ D_PSDUTY, D_AUXCONST, D_TINMAX, D_LGEARS, D_LACC, D_UPRES) = range(NC, NC + len(DIESEL))
 ND = NC + len(DIESEL)
 
 # ---- trip totals (energies in J, times in s)

@@ -254,15 +254,21 @@ class Transmission:
     final_drive_ratio: float
     final_drive_efficiency: float
     shift_time_s: float
+    input_torque_max_nm: float
+    launch_gears: int
+    launch_accel_mps2: float
+    upshift_reserve_mps2: float
     shift_hold_s: float
     upshift_speed_light_rpm: float
-    upshift_speed_full_rpm: float
+    upshift_speed_full_rpm: Array
     downshift_speed_light_rpm: float
     downshift_speed_full_rpm: float
     inertia_kgm2: float
 
     def _validate(self, where: str) -> None:
         _same_len(where, "ratios", self.ratios, "efficiencies", self.efficiencies)
+        _same_len(where, "ratios", self.ratios, "upshift_speed_full_rpm",
+                  self.upshift_speed_full_rpm)
         if not np.all(np.diff(self.ratios) < 0):
             raise ParameterError(f"{where}.ratios must decrease from first to top gear")
 

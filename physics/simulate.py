@@ -357,7 +357,6 @@ def _diesel_row(veh: Vehicle) -> np.ndarray:
     put(L.D_SHT, tr.shift_time_s)
     put(L.D_SHHOLD, tr.shift_hold_s)
     put(L.D_UPL, tr.upshift_speed_light_rpm * RPM)
-    put(L.D_UPF, tr.upshift_speed_full_rpm * RPM)
     put(L.D_DNL, tr.downshift_speed_light_rpm * RPM)
     put(L.D_DNF, tr.downshift_speed_full_rpm * RPM)
     put(L.D_JENG, en.inertia_kgm2)
@@ -378,6 +377,10 @@ def _diesel_row(veh: Vehicle) -> np.ndarray:
     put(L.D_PSPER, aux.power_steering_period_s)
     put(L.D_PSDUTY, aux.power_steering_duty)
     put(L.D_AUXCONST, (aux.transmission_pump_kw + aux.electrical_kw) * 1e3)
+    put(L.D_TINMAX, tr.input_torque_max_nm)
+    put(L.D_LGEARS, tr.launch_gears)
+    put(L.D_LACC, tr.launch_accel_mps2)
+    put(L.D_UPRES, tr.upshift_reserve_mps2)
     return row
 
 
@@ -414,7 +417,7 @@ def _diesel_tables(t: DieselTruck) -> tuple:
     e, a = t.engine, t.auxiliaries
     f = np.ascontiguousarray
     return (f(t.transmission.ratios), f(t.transmission.efficiencies),
-            f(e.full_load_speed_rpm * RPM), f(e.full_load_torque_nm), fm.speed0, fm.dspeed,
+            f(t.transmission.upshift_speed_full_rpm * RPM), f(e.full_load_speed_rpm * RPM), f(e.full_load_torque_nm), fm.speed0, fm.dspeed,
             fm.fuel_kgps.shape[0], fm.torque0, fm.dtorque, fm.fuel_kgps.shape[1], fm.fuel_kgps,
             f(a.speed_axis_rpm), f(a.engine_fan_kw), f(a.hvac_kw), f(a.air_brake_kw),
             f(a.power_steering_kw), f(a.coolant_pump_kw), f(a.oil_pump_kw),

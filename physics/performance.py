@@ -1,0 +1,129 @@
+"""Vehicle performance figures computed by the simulator (physics.md section 8).
+
+All at a vehicle mass of 27.2 t (60,000 lb) and 25 degC, container
+configuration, still air; the electric truck's acceleration and
+gradeability use the motors' continuous torque limit.
+
+* max speed: full pedal on a long flat road, highest speed reached;
+* acceleration: times between 0, 48, 80 and 96 km/h in the same run;
+* gradeability: highest speed held on a constant grade (full pedal until the
+  speed settles);
+* startability: steepest grade on which the truck starts from rest and
+  sustains at least 8 km/h (bisection on the grade).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .route import flat_route
+from .simulate import Settings, make_vehicle, simulate
+from .weather import Weather
+
+MASS_KG = 27_200.0
+TEMP_C = 25.0
+
+REFERENCE = {
+    "diesel": {"power_kw": 339.2, "max_speed_kph": 129.5, "accel_0_48_s": 13.0,
+               "accel_48_80_s": 23.0, "accel_80_96_s": 24.0, "gradeability_1pct_kph": 121.9,
+               "gradeability_2pct_kph": 90.8, "gradeability_6pct_kph": 60.2,
+               "startability_continuous_pct": 35.0, "startability_peak_pct": 35.0},
+    "electric": {"power_kw": 500.0, "max_speed_kph": 141.9, "accel_0_48_s": 12.0,
+                 "accel_48_80_s": 21.0, "accel_80_96_s": 17.0, "gradeability_1pct_kph": 135.7,
+                 "gradeability_2pct_kph": 118.1, "gradeability_6pct_kph": 67.6,
+                 "startability_continuous_pct": 17.0, "startability_peak_pct": 34.0},
+}
+REQUIREMENT = {"power_kw": ">= 295", "max_speed_kph": ">= 100", "gradeability_6pct_kph": "64",
+               "startability_continuous_pct": ">= 6", "startability_peak_pct": ">= 6"}
+LABELS = {
+    "power_kw": "engine / e-axle power [kW]", "max_speed_kph": "max speed [km/h]",
+    "accel_0_48_s": "0-48 km/h [s]", "accel_48_80_s": "48-80 km/h [s]",
+    "accel_80_96_s": "80-96 km/h [s]", "gradeability_1pct_kph": "gradeability 1 % [km/h]",
+    "gradeability_2pct_kph": "gradeability 2 % [km/h]",
+    "gradeability_6pct_kph": "gradeability 6 % [km/h]",
+    "startability_continuous_pct": "startability, continuous torque [%]",
+    "startability_peak_pct": "startability, peak torque [%]",
+}
+
+
+def _vehicle(truck: str):
+    return make_vehicle(truck, gross_mass_kg=MASS_KG, check_legal=True)
+
+
+def _run(truck: str, grade: float, length_m: float, limit: str, dt: float, duration_s=None):
+    veh = _vehicle(truck)
+    route = flat_route(length_m, 60.0, grade=grade, ds_m=10.0)
+    st = Settings(dt_s=dt, record=True, em_limit=limit, launch_test=True, time_limit_factor=1.0)
+    res = simulate(veh, route, Weather(temp_c=TEMP_C), st)
+    tr = res.trace
+    if duration_s is not None:
+        tr = tr[tr.time_s <= duration_s]
+    return tr
+
+
+def _crossing(t: np.ndarray, v: np.ndarray, target: float) -> float:
+    k = int(np.argmax(v >= target))
+    if v[k] < target:
+        return float("nan")
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (target - v[k - 1]) / (v[k] - v[k - 1]) * (t[k] - t[k - 1]))
+
+
+def acceleration_and_max_speed(truck: str, dt: float = 0.1) -> dict[str, float]:
+    limit = "continuous" if truck == "electric" else "peak"
+    tr = _run(truck, 0.0, 60_000.0, limit, dt, duration_s=900.0)
+    t, v = tr.time_s.to_numpy(), tr.speed_mps.to_numpy() * 3.6
+    t48, t80, t96 = (_crossing(t, v, x) for x in (48.0, 80.0, 96.0))
+    return {"max_speed_kph": float(v.max()), "accel_0_48_s": t48, "accel_48_80_s": t80 - t48,
+            "accel_80_96_s": t96 - t80}
+
+
+def gradeability(truck: str, grade_pct: float, dt: float = 0.5) -> float:
+    """Speed [km/h] the truck holds at full pedal on a constant grade (settled)."""
+    limit = "continuous" if truck == "electric" else "peak"
+    tr = _run(truck, grade_pct / 100.0, 60_000.0, limit, dt, duration_s=900.0)
+    v = tr.speed_mps.to_numpy() * 3.6
+    tail = v[tr.time_s.to_numpy() >= tr.time_s.iloc[-1] - 60.0]
+    return float(np.mean(tail))
+
+
+def starts_on(truck: str, grade_pct: float, limit: str, dt: float = 0.1) -> bool:
+    tr = _run(truck, grade_pct / 100.0, 300.0, limit, dt, duration_s=120.0)
+    v = tr.speed_mps.to_numpy() * 3.6
+    t = tr.time_s.to_numpy()
+    reached = np.nonzero(v >= 8.0)[0]
+    if reached.size == 0:
+        return False
+    after = v[reached[0]:]
+    return bool(np.all(after[t[reached[0]:] < t[-1] - 1.0] >= 8.0 - 0.05))
+
+
+def startability(truck: str, limit: str, lo: float = 0.0, hi: float = 60.0, tol: float = 0.25) -> float:
+    """Steepest grade [%] with a start from rest that sustains >= 8 km/h (bisection)."""
+    if not starts_on(truck, lo, limit):
+        return 0.0
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if starts_on(truck, mid, limit):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def performance_table(truck: str) -> dict[str, float]:
+    """All performance figures of ``truck`` ("diesel" or "electric") from the simulator."""
+    veh = _vehicle(truck)
+    if truck == "electric":
+        power = veh.truck.motor.count * veh.truck.motor.peak_power_kw  # type: ignore[union-attr]
+    else:
+        power = veh.truck.engine.rated_power_kw  # type: ignore[union-attr]
+    out = {"power_kw": float(power)}
+    out.update(acceleration_and_max_speed(truck))
+    for g in (1, 2, 6):
+        out[f"gradeability_{g}pct_kph"] = gradeability(truck, g)
+    out["startability_continuous_pct"] = startability(
+        truck, "continuous" if truck == "electric" else "peak")
+    out["startability_peak_pct"] = startability(truck, "peak")
+    return out
