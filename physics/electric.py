@@ -90,9 +90,15 @@ def select_gear(gear, omega_wheel, force_req, ratios, eff, fd, eff_fd, we, eff_w
     Among the gears that deliver ``force_req`` within the torque, speed and
     battery limits, choose the one with the least electrical power; if none
     can, the gear with the largest available force.  A change must save at
-    least ``gain_min_w`` (hysteresis).
+    least ``gain_min_w`` and 5 % (hysteresis).  While braking the gear is
+    held (a shift would interrupt regeneration) unless the motor would
+    overspeed.
     """
     n = ratios.shape[0]
+    if force_req < 0.0:
+        # braking: stay in gear (a shift would interrupt regeneration) unless overspeed
+        if omega_wheel * ratios[gear] * fd * we < omega_max * 0.995:
+            return gear
     best = -1
     best_p = 1e30
     cur_p = 1e30
@@ -126,6 +132,7 @@ def select_gear(gear, omega_wheel, force_req, ratios, eff, fd, eff_fd, we, eff_w
             best = g
     if best < 0:
         return fmax_gear
-    if best != gear and cur_p < 1e29 and cur_p - best_p < gain_min_w:
+    if best != gear and cur_p < 1e29 and (cur_p - best_p < gain_min_w
+                                          or cur_p - best_p < 0.05 * abs(cur_p)):
         return gear
     return best

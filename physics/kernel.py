@@ -339,7 +339,10 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
                 tr = tg if tg > 0.0 else 0.0
         else:
             tr = 0.0
-        fade = (v - p[L.E_REGLO]) / (p[L.E_REGHI] - p[L.E_REGLO])
+        # fade evaluated at the expected mid-step speed (step-size independent)
+        v_exp = v + a_des * dt
+        v_exp = 0.5 * (v + (v_exp if v_exp > 0.0 else 0.0))
+        fade = (v_exp - p[L.E_REGLO]) / (p[L.E_REGHI] - p[L.E_REGLO])
         fade = 0.0 if fade < 0.0 else (1.0 if fade > 1.0 else fade)
         f_regen_max = n_e * tr * itot / (r_w * eta) * fade
         # shift interruption: no wheel torque for the part of the step spent shifting

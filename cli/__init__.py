@@ -1,0 +1,1 @@
+"""dray.cli: the command line (``dray ...``); see dray.cli.main."""

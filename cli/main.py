@@ -1,0 +1,76 @@
+"""The ``dray`` command line: one ``typer.Typer()`` per command group, composed here.
+
+User mistakes (``DrayError``) print one line ``dray: error: ...`` on stderr and
+exit non-zero (2 for usage errors, 1 otherwise), never a traceback; dray's
+input warnings print as ``dray: warning: ...``.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+
+import typer
+
+from dray.cli.physics_cmds import performance_cmd, simulate_cmd
+
+app = typer.Typer(
+    name="dray",
+    help="Energy use of battery-electric and diesel drayage trucks: full physics simulation "
+         "(and, in later versions, designed experiments and surrogate models).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+# single commands; command groups (dataset, surrogate) are added with add_typer as they come
+app.command("simulate")(simulate_cmd)
+app.command("performance")(performance_cmd)
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", help="Print the version and exit.",
+                                       is_eager=True)) -> None:
+    if version:
+        from dray import __version__
+
+        typer.echo(f"dray {__version__}")
+        raise typer.Exit()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # noqa: ARG001
+    from dray.physics.errors import DrayWarning
+
+    if issubclass(category, DrayWarning):
+        print(f"dray: warning: {message}", file=sys.stderr)
+    else:  # pragma: no cover - third-party warnings keep their usual form
+        print(warnings.formatwarning(message, category, filename, lineno, line), file=sys.stderr,
+              end="")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point of the ``dray`` console script and ``python -m dray``."""
+    from dray.physics.errors import DrayError
+
+    warnings.showwarning = _show_warning
+    try:
+        app(args=argv, standalone_mode=False)
+    except DrayError as exc:
+        print(f"dray: error: {exc}", file=sys.stderr)
+        sys.exit(exc.exit_code)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        print("dray: aborted", file=sys.stderr)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        print("dray: interrupted", file=sys.stderr)
+        sys.exit(130)
+    except typer.TyperException as exc:  # usage errors of the (vendored) click parser
+        msg = exc.format_message().replace("\n", " ") if hasattr(exc, "format_message") else str(exc)
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        print(f"dray: error: {msg}{hint}", file=sys.stderr)
+        sys.exit(getattr(exc, "exit_code", 2) or 2)
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,246 @@
+"""``dray simulate`` and ``dray performance``: the physics simulator from the shell.
+
+Units are converted here, at the edge (km/h, degC, kW in the output; SI inside).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from dray.physics.errors import DrayUsageError
+
+
+TRUCKS = ["electric", "diesel"]
+
+
+def _choice(name: str, value: str, options: list[str]) -> str:
+    from dray.physics.errors import did_you_mean
+
+    if value not in options:
+        raise DrayUsageError(f"unknown {name} '{value}'{did_you_mean(value, options)}; valid: "
+                             f"{', '.join(options)}")
+    return value
+
+
+def load_route_or_cycle(path: Path):
+    """A .csv path is a drive cycle; anything else is read as GeoJSON."""
+    from dray.physics import read_cycle, read_geojson
+
+    if path.suffix.lower() == ".csv":
+        return read_cycle(path)
+    return read_geojson(path)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename: no half-written output."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise DrayUsageError(f"output folder does not exist: {folder}")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _check_out(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise DrayUsageError(f"{what} file '{path}' must end in {' or '.join(suffixes)}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise DrayUsageError(f"output folder for {what} does not exist: {folder}")
+    if path.is_dir():
+        raise DrayUsageError(f"{what} path '{path}' is a directory")
+
+
+def simulate_cmd(
+    path: Annotated[Path, typer.Argument(help="Route (.geojson/.json) or drive cycle (.csv: "
+                                              "cycSecs,cycMps,cycGrade or time_s,speed_mps,grade).")],
+    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
+    gross_mass_kg: Annotated[float | None, typer.Option(help="Gross vehicle mass [kg] instead "
+                                                             "of a payload.")] = None,
+    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric; default "
+                                                           "450, nearest whole parallel count).")] = None,
+    soc0: Annotated[float | None, typer.Option(help="Initial state of charge 0..1 (electric; "
+                                                    "default 0.9).")] = None,
+    temp_c: Annotated[float, typer.Option(help="Ambient temperature [degC].")] = 25.0,
+    air_density: Annotated[float | None, typer.Option(help="Air density [kg/m^3] (default from "
+                                                           "temperature and pressure).")] = None,
+    pressure_pa: Annotated[float | None, typer.Option(help="Station air pressure [Pa] (default "
+                                                           "ISA at the route's elevation).")] = None,
+    wind_mps: Annotated[float, typer.Option(help="Wind speed [m/s].")] = 0.0,
+    wind_from_deg: Annotated[float, typer.Option(help="Direction the wind blows from [deg, 0 = "
+                                                      "north].")] = 0.0,
+    driver: Annotated[str, typer.Option(help="conservative, calm or aggressive.")] = "conservative",
+    pack_temp_c: Annotated[float | None, typer.Option(help="Pack temperature at departure "
+                                                           "[degC] (default: ambient).")] = None,
+    dt: Annotated[float, typer.Option(help="Time step [s].")] = 1.0,
+    trace: Annotated[Path | None, typer.Option(help="Write the per-step trace to OUT.parquet or "
+                                                    "OUT.csv.")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Draw speed, power, SoC/fuel rate and "
+                                                   "temperatures to OUT.png.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the trip summary as one JSON "
+                                                         "object.")] = False,
+) -> None:
+    """Simulate one trip and print its summary (physics.md section 9)."""
+    from dray.physics import Settings, Weather, make_vehicle, simulate
+
+    _choice("truck", truck, TRUCKS)
+    _choice("configuration", config, ["container", "bobtail", "flatbed"])
+    _choice("driver", driver, ["conservative", "calm", "aggressive"])
+    if payload_kg is not None and gross_mass_kg is not None:
+        raise DrayUsageError("give either --payload-kg or --gross-mass-kg, not both")
+    if air_density is not None and pressure_pa is not None:
+        raise DrayUsageError("give either --air-density or --pressure-pa, not both")
+    if truck == "diesel" and (battery_kwh is not None or soc0 is not None):
+        raise DrayUsageError("--battery-kwh and --soc0 apply to --truck electric only")
+    if not math.isfinite(dt) or not 0.01 <= dt <= 2.0:
+        raise DrayUsageError(f"--dt {dt:g} s is outside the valid range 0.01..2 s")
+    _check_out(trace, (".parquet", ".csv"), "--trace")
+    _check_out(plot, (".png",), "--plot")
+    veh = make_vehicle(truck, config=config, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
+                       battery_kwh=battery_kwh, soc0=soc0, driver=driver, pack_temp_c=pack_temp_c)
+    weather = Weather(temp_c=temp_c, air_density_kgm3=air_density, pressure_pa=pressure_pa,
+                      wind_mps=wind_mps, wind_from_deg=wind_from_deg)
+    route = load_route_or_cycle(path)
+    res = simulate(veh, route, weather, Settings(dt_s=dt, record=bool(trace or plot)))
+    if trace is not None:
+        df = res.trace
+        if trace.suffix.lower() == ".parquet":
+            _atomic_write(trace, lambda p: df.to_parquet(p, index=False))
+        else:
+            _atomic_write(trace, lambda p: df.to_csv(p, index=False))
+    if plot is not None:
+        from dray.physics.plotting import plot_trip
+
+        _atomic_write(plot, lambda p: plot_trip(res, p))
+    summary = summary_dict(res)
+    if as_json:
+        typer.echo(json.dumps(summary, sort_keys=False))
+    else:
+        _print_summary(summary)
+    if not res.completed:
+        why = ("the battery was depleted" if res.battery_depleted else
+               "the truck could not make progress" if res.stuck else "the time limit was reached")
+        print(f"dray: warning: trip not completed: {why}", file=sys.stderr)
+
+
+def summary_dict(res) -> dict:
+    """Flat JSON-friendly trip summary with units in the keys."""
+    d = {
+        "truck": res.truck, "route": res.route, "config": res.config,
+        "gross_mass_kg": round(res.gross_mass_kg, 1), "payload_kg": round(res.payload_kg, 1),
+        "distance_km": res.distance_km, "duration_s": res.duration_s,
+        "mean_speed_kph": res.mean_speed_kph, "completed": res.completed,
+        "trace_miss_share": res.trace_miss_share, "stop_time_s": res.stop_time_s,
+        "mean_temp_c": res.mean_temp_c, "aux_kwh": res.aux_kwh,
+        "aux_by_component_kwh": res.aux_by_component_kwh,
+    }
+    if res.truck == "electric":
+        d.update({"battery_kwh": res.battery_kwh, "battery_out_kwh": res.battery_out_kwh,
+                  "regen_kwh": res.regen_kwh, "battery_net_kwh": res.battery_net_kwh,
+                  "kwh_per_100km": res.kwh_per_100km, "initial_soc": res.initial_soc,
+                  "final_soc": res.final_soc, "min_soc": res.min_soc,
+                  "max_cell_temp_c": res.max_cell_temp_c,
+                  "battery_depleted": res.battery_depleted})
+    else:
+        d.update({"fuel_l": res.fuel_l, "fuel_kg": res.fuel_kg, "l_per_100km": res.l_per_100km,
+                  "fuel_kwh": res.fuel_kwh})
+    d["energy_balance_kwh"] = {k: float(v) for k, v in res.energy_balance_kwh.items()}
+    return _plain(d)
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, bool) or x is None or isinstance(x, str):
+        return x
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return x
+    return int(f) if isinstance(x, int) else f
+
+
+def _print_summary(d: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(title=f"dray simulate: {d['route']} ({d['truck']}, {d['config']}, "
+                    f"{d['gross_mass_kg'] / 1000:.1f} t)", show_header=False)
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+
+    def row(label, value, fmt="{:.2f}"):
+        t.add_row(Text(label), value if isinstance(value, str) else fmt.format(value))
+
+    row("distance [km]", d["distance_km"])
+    row("duration [min]", d["duration_s"] / 60.0, "{:.1f}")
+    row("mean speed [km/h]", d["mean_speed_kph"], "{:.1f}")
+    row("completed", "yes" if d["completed"] else "NO")
+    row("trace miss [% of time]", 100 * d["trace_miss_share"], "{:.1f}")
+    if d["truck"] == "electric":
+        row("battery energy out [kWh]", d["battery_out_kwh"])
+        row("regenerated [kWh]", d["regen_kwh"])
+        row("net battery energy [kWh]", d["battery_net_kwh"])
+        row("energy use [kWh/100 km]", d["kwh_per_100km"], "{:.1f}")
+        row("state of charge start -> end", f"{d['initial_soc']:.3f} -> {d['final_soc']:.3f}")
+        row("max cell temperature [degC]", d["max_cell_temp_c"], "{:.1f}")
+    else:
+        row("fuel [L]", d["fuel_l"])
+        row("fuel [kg]", d["fuel_kg"])
+        row("fuel use [L/100 km]", d["l_per_100km"], "{:.1f}")
+        row("fuel energy [kWh]", d["fuel_kwh"])
+    row("auxiliaries [kWh]", d["aux_kwh"])
+    for k, v in d["aux_by_component_kwh"].items():
+        row(f"  {k.replace('_', ' ')} [kWh]", v)
+    Console().print(t)
+
+
+def performance_cmd(
+    truck: Annotated[str | None, typer.Option(help="electric or diesel (default: both).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object (per truck).")] = False,
+) -> None:
+    """Performance figures at 27.2 t and 25 degC beside the reference values."""
+    from dray.physics.performance import LABELS, REFERENCE, REQUIREMENT, performance_table
+
+    trucks = TRUCKS if truck is None else [_choice("truck", truck, TRUCKS)]
+    tables = {t: performance_table(t) for t in trucks}
+    if as_json:
+        for t in trucks:
+            typer.echo(json.dumps({"truck": t, **tables[t]}))
+        return
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    tab = Table(title="dray performance: 27.2 t (60,000 lb), 25 degC, container configuration")
+    tab.add_column("figure")
+    tab.add_column("drayage requirement", justify="right")
+    for t in trucks:
+        tab.add_column(f"{t} (simulated)", justify="right")
+        tab.add_column(f"{t} (reference)", justify="right")
+    for key, label in LABELS.items():
+        cells = [Text(label), REQUIREMENT.get(key, "-")]
+        for t in trucks:
+            v, ref = tables[t][key], REFERENCE[t][key]
+            cells += [f"{v:.1f}", f"{ref:.1f}"]
+        tab.add_row(*cells)
+    Console().print(tab)
