@@ -11,7 +11,6 @@ import sys
 import warnings
 
 import typer
-
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
 
 app = typer.Typer(
@@ -27,13 +26,17 @@ app.command("simulate")(simulate_cmd)
 app.command("performance")(performance_cmd)
 
 
-@app.callback()
-def _root(version: bool = typer.Option(False, "--version", help="Print the version and exit.",
-                                       is_eager=True)) -> None:
+@app.callback(invoke_without_command=True)
+def _root(ctx: typer.Context,
+          version: bool = typer.Option(False, "--version", help="Print the version and exit.")
+          ) -> None:
     if version:
         from dray import __version__
 
         typer.echo(f"dray {__version__}")
+        raise typer.Exit()
+    if ctx.invoked_subcommand is None:
+        typer.echo(ctx.get_help())
         raise typer.Exit()
 
 

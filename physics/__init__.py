@@ -10,7 +10,14 @@ Public API::
 See ``../shared/design/physics.md`` for the specification.
 """
 
-from .errors import DrayError, DrayUsageError, DrayWarning, ParameterError, RouteError, ScenarioError
+from .errors import (
+    DrayError,
+    DrayUsageError,
+    DrayWarning,
+    ParameterError,
+    RouteError,
+    ScenarioError,
+)
 from .params import load_cell, load_driver, load_road_load, load_truck
 from .route import (
     DriveCycle,

@@ -36,8 +36,9 @@ def duty_on(t, period, duty, phase):
         return 1.0
     if duty <= 0.0:
         return 0.0
-    x = (t / period + phase) % 1.0
-    return 1.0 if x < duty else 0.0
+    # position within the period, computed in seconds so integer step times stay exact
+    x = ((t + phase * period) % period) / period
+    return 1.0 if x < duty - 1e-12 else 0.0
 
 
 @jit

@@ -128,7 +128,8 @@ def select_gear(gear, omega_wheel, force_req, pedal, ratios, fd, eff, eff_fd, r_
     ``force_res`` plus an acceleration ``reserve`` [N].  Downshift
     while the truck is not gaining speed (``accel`` <= 0.05 m/s^2): below a
     pedal-dependent lugging speed, or for more force when the demand exceeds
-    the current gear and the lower gear would not immediately upshift again.  The caller enforces the minimum time between shifts.
+    the current gear and the lower gear would not immediately upshift again.
+    The caller enforces the minimum time between shifts.
     """
     n = ratios.shape[0]
     up = up_light + (up_full - up_light) * pedal

@@ -55,9 +55,13 @@ def check_range(name: str, value: float, low: float, high: float, unit: str = ""
     import math
 
     u = f" {unit}" if unit else ""
-    if value is None or not math.isfinite(float(value)) or not (low <= float(value) <= high):
-        raise error(f"{name} = {value}{u} is outside the valid range {low:g}..{high:g}{u}")
-    return float(value)
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name} = {value!r} is not a number") from None
+    if not math.isfinite(x) or not (low <= x <= high):
+        raise error(f"{name} = {x:g}{u} is outside the valid range {low:g}..{high:g}{u}")
+    return x
 
 
 def check_choice(name: str, value: str, options: Iterable[str],

@@ -25,7 +25,6 @@ import numpy as np
 from numba import njit, prange
 
 from . import _jit  # noqa: F401  (chooses the compiled-code cache folder first)
-
 from . import layout as L
 from .auxiliaries import duty_for_average, duty_on
 from .battery import (
@@ -141,7 +140,7 @@ def _advance(v, dt, m_eq, f_trac, f_regen, f_fric, f_aero, f_roll, f_grade):
             return 0.0, 0.0, True
     a = (f_trac - f_regen - f_fric - f_aero - f_roll - f_grade) / m_eq
     v_new = v + a * dt
-    if v_new < 0.0:
+    if v_new < 1e-6:  # at rest (no creeping at round-off speeds)
         v_new = 0.0
         # the friction brake delivers what it takes to come to rest at the step's end
         f_fric = f_trac - f_regen - f_aero - f_roll - f_grade + m_eq * v / dt
@@ -744,7 +743,10 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
                 brk = p[L.C_BMAX] * 2.0 * mass
             f_eb = brk if brk < f_eb_max * f_shift else f_eb_max * f_shift
             f_fric = brk - f_eb
-        pedal_last = acc_pedal
+        # the shift controller sees pedal and acceleration low-passed (tau 1 s), as AMT
+        # controllers do; this also keeps shift timing independent of the step size
+        filt = 1.0 - math.exp(-dt / 1.0)
+        pedal_last += (acc_pedal - pedal_last) * filt
         v_new, f_fric, held = _advance(v, dt, m_eq, f_trac, f_eb, f_fric, f_aero, f_roll, f_grade)
         if held:
             f_trac = 0.0
@@ -850,7 +852,7 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
             _record(rec, b, k, vals)
         k += 1
         t += dt
-        a_last = (v_new - v) / dt
+        a_last += ((v_new - v) / dt - a_last) * filt
         s = s_new
         v = v_new
         if not trace and not dwelling and err < 2.0 and err > -2.0 and acc_pedal < 0.999:

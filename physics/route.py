@@ -326,6 +326,8 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         ctx = props.get("highway")
         contexts.append(np.full(coords.shape[0], str(ctx) if ctx else "", dtype=object))
     ll = np.vstack(coords_l)
+    if ll.shape[0] < 2 or np.all(np.abs(np.diff(ll, axis=0)) < 1e-9):
+        raise RouteError(f"route '{name}' has fewer than 2 distinct points")
     if not all(has_ele):
         ele = np.zeros(ll.shape[0])
         if any(has_ele):

@@ -416,8 +416,9 @@ def _diesel_tables(t: DieselTruck) -> tuple:
     fm = build_fuel_map(t.engine)
     e, a = t.engine, t.auxiliaries
     f = np.ascontiguousarray
-    return (f(t.transmission.ratios), f(t.transmission.efficiencies),
-            f(t.transmission.upshift_speed_full_rpm * RPM), f(e.full_load_speed_rpm * RPM), f(e.full_load_torque_nm), fm.speed0, fm.dspeed,
+    tr = t.transmission
+    return (f(tr.ratios), f(tr.efficiencies), f(tr.upshift_speed_full_rpm * RPM),
+            f(e.full_load_speed_rpm * RPM), f(e.full_load_torque_nm), fm.speed0, fm.dspeed,
             fm.fuel_kgps.shape[0], fm.torque0, fm.dtorque, fm.fuel_kgps.shape[1], fm.fuel_kgps,
             f(a.speed_axis_rpm), f(a.engine_fan_kw), f(a.hvac_kw), f(a.air_brake_kw),
             f(a.power_steering_kw), f(a.coolant_pump_kw), f(a.oil_pump_kw),

@@ -1,0 +1,117 @@
+"""The CLI through its real entry point: outputs, files, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from .conftest import EXAMPLES, run_dray
+
+ROUTE = str(EXAMPLES / "tacoma_port_to_plateau_dc.geojson")
+
+
+def _ok(p):
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    return p
+
+
+def test_cli_simulate_json_electric_and_diesel():
+    e = json.loads(_ok(run_dray("simulate", ROUTE, "--json", "--temp-c", "5")).stdout)
+    for k in ("distance_km", "duration_s", "mean_speed_kph", "completed", "battery_net_kwh",
+              "kwh_per_100km", "regen_kwh", "aux_kwh", "final_soc"):
+        assert k in e, k
+    assert e["completed"] is True and 25 < e["distance_km"] < 35
+    assert e["kwh_per_100km"] == pytest.approx(100 * e["battery_net_kwh"] / e["distance_km"])
+    d = json.loads(_ok(run_dray("simulate", ROUTE, "--truck", "diesel", "--json",
+                                "--payload-kg", "15000")).stdout)
+    for k in ("fuel_l", "fuel_kg", "l_per_100km", "aux_kwh"):
+        assert k in d, k
+    assert d["payload_kg"] == 15000
+
+
+def test_cli_simulate_table_trace_and_plot(tmp_path):
+    tr, png = tmp_path / "trace.parquet", tmp_path / "trip.png"
+    p = _ok(run_dray("simulate", ROUTE, "--trace", str(tr), "--plot", str(png),
+                     "--wind-mps", "5", "--wind-from-deg", "45", "--config", "flatbed"))
+    assert "energy use [kWh/100 km]" in p.stdout
+    df = pd.read_parquet(tr)
+    assert {"time_s", "speed_mps", "soc", "cell_temp_k", "tire_temp_k"} <= set(df.columns)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    csv = tmp_path / "trace.csv"
+    _ok(run_dray("simulate", ROUTE, "--truck", "diesel", "--trace", str(csv)))
+    assert "fuel_rate_kgps" in pd.read_csv(csv).columns
+
+
+def test_cli_simulate_drive_cycle(tmp_path):
+    c = tmp_path / "cyc.csv"
+    c.write_text("time_s,speed_mps,grade\n" + "".join(f"{t},{min(t, 20) * 0.8},0.0\n"
+                                                        for t in range(120)))
+    d = json.loads(_ok(run_dray("simulate", str(c), "--json")).stdout)
+    # 0 -> 16 m/s in 20 s, then 16 m/s to t = 119 s: 160 m + 99 x 16 m
+    assert d["distance_km"] == pytest.approx(1.744, rel=0.01)
+
+
+@pytest.mark.parametrize("args, code, match", [
+    (["simulate", "missing.geojson"], 1, "route file not found: missing.geojson"),
+    (["simulate", ROUTE, "--truck", "tesla"], 2, "unknown truck 'tesla'; valid: electric, diesel"),
+    (["simulate", ROUTE, "--config", "tanker"], 2, "unknown configuration 'tanker'"),
+    (["simulate", ROUTE, "--payload-kg", "-5"], 1, "payload = -5 kg is outside the valid range"),
+    (["simulate", ROUTE, "--payload-kg", "40000"], 1, "payload = 40000 kg is outside the valid range"),
+    (["simulate", ROUTE, "--soc0", "1.2"], 1,
+     "initial state of charge = 1.2 is outside the valid range 0..1"),
+    (["simulate", ROUTE, "--temp-c", "80"], 1,
+     "ambient temperature = 80 degC is outside the valid range -50..60"),
+    (["simulate", ROUTE, "--truck", "diesel", "--soc0", "0.5"], 2, "apply to --truck electric only"),
+    (["simulate", ROUTE, "--payload-kg", "1", "--gross-mass-kg", "30000"], 2, "not both"),
+    (["simulate", ROUTE, "--plot", "out.jpg"], 2, "must end in .png"),
+    (["simulate"], 2, "Missing argument"),
+    (["simulate", ROUTE, "--payload-kg", "lots"], 2, "Invalid value"),
+])
+def test_cli_bad_input_one_line_error(args, code, match):
+    p = run_dray(*args)
+    assert p.returncode == code, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("dray: error: "), p.stderr
+    assert match in lines[0]
+
+
+def test_cli_bad_geojson_files(tmp_path):
+    cases = {"empty.geojson": "", "broken.geojson": "{\"type\": ",
+             "point.geojson": '{"type": "LineString", "coordinates": [[-81, 32]]}',
+             "nan.geojson": '{"type": "LineString", "coordinates": [[-81, NaN], [-81, 32.1]]}'}
+    for name, text in cases.items():
+        f = tmp_path / name
+        f.write_text(text)
+        p = run_dray("simulate", str(f))
+        assert p.returncode == 1 and "Traceback" not in p.stderr, (name, p.stderr)
+        assert p.stderr.startswith("dray: error: route"), p.stderr
+
+
+def test_cli_existing_output_survives_a_failed_run(tmp_path):
+    out = tmp_path / "trace.csv"
+    out.write_text("precious\n")
+    p = run_dray("simulate", str(tmp_path / "nope.geojson"), "--trace", str(out))
+    assert p.returncode == 1
+    assert out.read_text() == "precious\n"
+
+
+def test_cli_python_dash_m_and_version():
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "dray", "--version"], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.startswith("dray ")
+
+
+def test_cli_performance_json():
+    p = _ok(run_dray("performance", "--truck", "electric", "--json"))
+    d = json.loads(p.stdout)
+    for k in ("max_speed_kph", "accel_0_48_s", "accel_48_80_s", "accel_80_96_s",
+              "gradeability_1pct_kph", "gradeability_2pct_kph", "gradeability_6pct_kph",
+              "startability_continuous_pct", "startability_peak_pct"):
+        assert k in d
+    assert d["max_speed_kph"] == pytest.approx(141.9, rel=0.1)

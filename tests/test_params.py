@@ -1,0 +1,91 @@
+"""Parameter sets: validated data files with a source for every value."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+from dray.physics import ParameterError, load_cell, load_road_load, load_truck, make_vehicle
+from dray.physics.params import DATA
+
+
+def _leaves(d, path=""):
+    for k, v in d.items():
+        if isinstance(v, dict) and "value" not in v:
+            yield from _leaves(v, f"{path}{k}.")
+        else:
+            yield f"{path}{k}", v
+
+
+@pytest.mark.parametrize("rel", ["road_load.toml", "drivers.toml", "trucks/diesel_tractor.toml",
+                                 "trucks/electric_tractor.toml", "cells/lg_inr21700_m50t.toml"])
+def test_params_every_value_cites_a_source(rel):
+    data = tomllib.loads((DATA / rel).read_text())
+    leaves = list(_leaves(data))
+    assert leaves
+    for name, leaf in leaves:
+        assert isinstance(leaf, dict) and set(leaf) == {"value", "source"}, name
+        assert len(leaf["source"].strip()) >= 8, f"{rel}:{name} has no real source"
+
+
+def test_params_unknown_key_is_an_error_with_hint(tmp_path):
+    text = (DATA / "trucks" / "diesel_tractor.toml").read_text()
+    bad = text.replace("idle_speed_rpm =", "idle_sped_rpm =")
+    p = tmp_path / "bad.toml"
+    p.write_text(bad)
+    with pytest.raises(ParameterError, match=r"engine\.idle_sped_rpm.*did you mean 'idle_speed_rpm'"):
+        load_truck(path=p)
+
+
+def test_params_value_without_source_is_refused(tmp_path):
+    text = (DATA / "trucks" / "electric_tractor.toml").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("peak_power_kw"))
+    p = tmp_path / "nosrc.toml"
+    p.write_text(text.replace(line, "peak_power_kw = { value = 250.0 }"))
+    with pytest.raises(ParameterError, match="no source"):
+        load_truck(path=p)
+
+
+def test_params_loader_returns_fresh_objects():
+    a, b = load_truck("electric"), load_truck("electric")
+    assert a is not b and a.motor == b.motor
+
+
+def test_params_pack_mass_follows_cell_count_and_costs_payload():
+    t = load_truck("electric")
+    sizes = t.battery.reference_sizes_kwh
+    masses = [t.pack_mass_kg(s) for s in sizes]
+    assert masses == sorted(masses) and masses[-1] > 1.9 * masses[0]
+    # cell count x cell mass / cell-to-pack ratio
+    n = t.parallel_count(450.0) * t.battery.series
+    assert t.pack_mass_kg(450.0) == pytest.approx(n * t.cell.cell.mass_kg
+                                                  / t.battery.cell_to_pack_mass_ratio)
+    # pack energy from cells: 192s x 129p x 18.2 Wh (nearest whole parallel count to 450 kWh)
+    assert t.parallel_count(450.0) == 129
+    assert t.pack_energy_kwh(450.0) == pytest.approx(192 * 129 * 18.2 / 1000)
+    small = make_vehicle("electric", battery_kwh=300, gross_mass_kg=37_000)
+    large = make_vehicle("electric", battery_kwh=600, gross_mass_kg=37_000)
+    assert large.payload_kg < small.payload_kg - 1500
+
+
+def test_params_legal_mass_limits():
+    road = load_road_load()
+    assert road.limits.gross_mass_legal_kg == pytest.approx(80_000 * 0.45359237, abs=1)
+    with pytest.raises(Exception, match=r"payload = 30000 kg is outside the valid range 0\.\."):
+        make_vehicle("diesel", payload_kg=30_000)
+    # the zero-emission allowance lets the electric truck be 907 kg heavier
+    make_vehicle("electric", gross_mass_kg=36_287 + 900)
+    with pytest.raises(Exception, match="gross mass"):
+        make_vehicle("diesel", gross_mass_kg=36_287 + 900)
+
+
+def test_params_cell_file_is_consistent():
+    c = load_cell()
+    assert c.cell.capacity_ah == 5.0
+    assert c.ocv.voltage_v[0] == pytest.approx(2.85) and c.ocv.voltage_v[-1] > 4.18
+
+
+def test_params_missing_file_is_clear():
+    with pytest.raises(ParameterError, match="not found"):
+        load_truck(path=Path("/nonexistent/truck.toml"))
