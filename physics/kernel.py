@@ -119,6 +119,77 @@ def _driver_route(s, v, p, ds, n, env, st_s, k_stop, n_stop, integ):
 
 
 @njit(cache=True, nogil=True)
+def _driver(p, trace, dwelling, launch_test, t, dt, s, v, tr_v, n_tr, tr_dt, ds, n, env, st_s,
+            k_stop, n_stop, integ):
+    """Target speed, desired acceleration and speed error of the driver for this step.
+
+    Drive cycle: reach the trace speed of the next sample time.  Route: the
+    look-ahead driver of ``_driver_route``; held at rest while dwelling.  The
+    launch test of the performance table asks for full pedal.
+    """
+    if launch_test:
+        return 1e3, 1e3, 0.0
+    if trace:
+        tt = (t + dt) / tr_dt
+        j = int(tt)
+        if j >= n_tr - 1:
+            v_tgt = tr_v[n_tr - 1]
+        else:
+            v_tgt = tr_v[j] + (tt - j) * (tr_v[j + 1] - tr_v[j])
+        return v_tgt, (v_tgt - v) / dt, 0.0
+    if dwelling:
+        return 0.0, -p[L.C_BMAX], 0.0
+    return _driver_route(s, v, p, ds, n, env, st_s, k_stop, n_stop, integ)
+
+
+@njit(cache=True, nogil=True)
+def _arrive(s, v, s_new, v_new, v_mid, f_fric, m_eq, dt, st_s, st_dwell, k_stop, n_stop, dwell,
+            integ):
+    """Arrival at the next stop: snap to the stop point, come to rest, start the dwell."""
+    if k_stop >= n_stop:
+        return s_new, v_new, v_mid, f_fric, False, dwell, integ
+    d_left = st_s[k_stop] - s_new
+    if d_left <= 0.0 or (v_new <= 0.0 and d_left < STOP_SNAP_M):
+        if v_new > 0.0:
+            # crossed the stop point within the step: the brakes take the rest
+            f_fric += m_eq * v_new / dt
+            v_new = 0.0
+            v_mid = 0.5 * v
+        return st_s[k_stop], v_new, v_mid, f_fric, True, st_dwell[k_stop], 0.0
+    return s_new, v_new, v_mid, f_fric, False, dwell, integ
+
+
+@njit(cache=True, nogil=True)
+def _integrate(integ, err, acc_pedal, ki, dt):
+    """PI integrator with anti-windup (frozen when saturated or far off target), clamped."""
+    if err < 2.0 and err > -2.0 and acc_pedal < 0.999:
+        integ += ki * err * dt
+    if integ > 0.3:
+        integ = 0.3
+    if integ < -0.3:
+        integ = -0.3
+    return integ
+
+
+@njit(cache=True, nogil=True)
+def _progress(trace, dwelling, dwell, k_stop, n_stop, t, dt, s, s_end, tr_dt, n_tr):
+    """Count down a dwell, move on to the next stop, and decide whether the trip is done."""
+    done = False
+    if dwelling:
+        dwell -= dt
+        if dwell <= 1e-9:
+            dwelling = False
+            k_stop += 1
+            if k_stop >= n_stop:
+                done = True
+    if trace and t >= tr_dt * (n_tr - 1) - 1e-9:
+        done = True
+    if not trace and s >= s_end and k_stop >= n_stop:
+        done = True
+    return dwelling, dwell, k_stop, done
+
+
+@njit(cache=True, nogil=True)
 def _resistance(p, v, alpha, rho, wind, wind_from, heading, tire_k):
     psi, u = yaw_and_air_speed(v, wind, wind_from, heading)
     cd = drag_coefficient(p[L.C_CD0], p[L.C_YK1], p[L.C_YK2], p[L.C_YCAP], psi)
@@ -274,24 +345,8 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
         f_aero, f_roll, f_grade, crr, cd = _resistance(p, v, alpha, rho, wind, wfrom, heading,
                                                        tire)
         # ------------------------------------------------------------- driver
-        if trace:
-            tt = (t + dt) / tr_dt
-            j = int(tt)
-            if j >= n_tr - 1:
-                v_tgt = tr_v[n_tr - 1]
-            else:
-                v_tgt = tr_v[j] + (tt - j) * (tr_v[j + 1] - tr_v[j])
-            a_des = (v_tgt - v) / dt
-            err = 0.0
-        elif dwelling:
-            v_tgt = 0.0
-            a_des = -p[L.C_BMAX]
-            err = 0.0
-        else:
-            v_tgt, a_des, err = _driver_route(s, v, p, ds, n, env, st_s, k_stop, n_stop, integ)
-        if launch_test:
-            v_tgt = 1e3
-            a_des = 1e3
+        v_tgt, a_des, err = _driver(p, trace, dwelling, launch_test, t, dt, s, v, tr_v, n_tr,
+                                    tr_dt, ds, n, env, st_s, k_stop, n_stop, integ)
         itot = ratios[gear] * fd_we
         m_eq = p[L.C_MEQ] + n_e * p[L.E_JROT] * (itot / r_w) ** 2
         f_res = f_aero + f_roll + f_grade
@@ -385,22 +440,11 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
         else:
             stuck_time = 0.0
         v_mid = 0.5 * (v + v_new)
-        ds_step = v_mid * dt
-        s_new = s + ds_step
-        # stops: arrive, dwell, leave
-        if not trace and k_stop < n_stop and not dwelling:
-            d_left = st_s[k_stop] - s_new
-            if d_left <= 0.0 or (v_new <= 0.0 and d_left < STOP_SNAP_M):
-                s_new = st_s[k_stop]
-                if v_new > 0.0:
-                    # crossed the stop point within the step: the brakes take the rest
-                    f_fric += m_eq * v_new / dt
-                    v_new = 0.0
-                    v_mid = 0.5 * v
-                ds_step = s_new - s
-                dwelling = True
-                dwell = st_dwell[k_stop]
-                integ = 0.0
+        s_new = s + v_mid * dt
+        if not trace and not dwelling:
+            s_new, v_new, v_mid, f_fric, dwelling, dwell, integ = _arrive(
+                s, v, s_new, v_new, v_mid, f_fric, m_eq, dt, st_s, st_dwell, k_stop, n_stop,
+                dwell, integ)
         # ------------------------------------------------------------- machine power (mid-step)
         w_em_mid = v_mid / r_w * itot
         if f_trac > 0.0:
@@ -492,12 +536,8 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
         t += dt
         s = s_new
         v = v_new
-        if not trace and not dwelling and err < 2.0 and err > -2.0 and acc_pedal < 0.999:
-            integ += p[L.C_KI] * err * dt
-            if integ > 0.3:
-                integ = 0.3
-            if integ < -0.3:
-                integ = -0.3
+        if not trace and not dwelling:
+            integ = _integrate(integ, err, acc_pedal, p[L.C_KI], dt)
         if soc < soc_min:
             soc_min = soc
         if t_cell > tc_max:
@@ -506,16 +546,8 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
             v_max = v
         if dwelling:
             e[L.O_DWELL] += dt
-            dwell -= dt
-            if dwell <= 1e-9:
-                dwelling = False
-                k_stop += 1
-                if k_stop >= n_stop:
-                    done = True
-        if trace and t >= tr_dt * (n_tr - 1) - 1e-9:
-            done = True
-        if not trace and s >= s_end and k_stop >= n_stop:
-            done = True
+        dwelling, dwell, k_stop, done = _progress(trace, dwelling, dwell, k_stop, n_stop, t, dt,
+                                                  s, s_end, tr_dt, n_tr)
     i, w = _route_at(s, ds, n)
     o[:] = e
     o[L.O_DIST] = s
@@ -634,24 +666,8 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
         f_aero, f_roll, f_grade, crr, cd = _resistance(p, v, alpha, rho, wind, wfrom, heading,
                                                        tire)
         # ------------------------------------------------------------- driver
-        if trace:
-            tt = (t + dt) / tr_dt
-            j = int(tt)
-            if j >= n_tr - 1:
-                v_tgt = tr_v[n_tr - 1]
-            else:
-                v_tgt = tr_v[j] + (tt - j) * (tr_v[j + 1] - tr_v[j])
-            a_des = (v_tgt - v) / dt
-            err = 0.0
-        elif dwelling:
-            v_tgt = 0.0
-            a_des = -p[L.C_BMAX]
-            err = 0.0
-        else:
-            v_tgt, a_des, err = _driver_route(s, v, p, ds, n, env, st_s, k_stop, n_stop, integ)
-        if launch_test:
-            v_tgt = 1e3
-            a_des = 1e3
+        v_tgt, a_des, err = _driver(p, trace, dwelling, launch_test, t, dt, s, v, tr_v, n_tr,
+                                    tr_dt, ds, n, env, st_s, k_stop, n_stop, integ)
         f_res = f_aero + f_roll + f_grade
         lam = ratios[gear] * fd
         m_eq = p[L.C_MEQ] + (p[L.D_JENG] + p[L.D_JTR]) * (lam / r_w) ** 2
@@ -761,17 +777,10 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
             stuck_time = 0.0
         v_mid = 0.5 * (v + v_new)
         s_new = s + v_mid * dt
-        if not trace and k_stop < n_stop and not dwelling:
-            d_left = st_s[k_stop] - s_new
-            if d_left <= 0.0 or (v_new <= 0.0 and d_left < STOP_SNAP_M):
-                s_new = st_s[k_stop]
-                if v_new > 0.0:
-                    f_fric += m_eq * v_new / dt
-                    v_new = 0.0
-                    v_mid = 0.5 * v
-                dwelling = True
-                dwell = st_dwell[k_stop]
-                integ = 0.0
+        if not trace and not dwelling:
+            s_new, v_new, v_mid, f_fric, dwelling, dwell, integ = _arrive(
+                s, v, s_new, v_new, v_mid, f_fric, m_eq, dt, st_s, st_dwell, k_stop, n_stop,
+                dwell, integ)
         # ------------------------------------------------------------- engine (mid-step)
         w_in_mid = v_mid / r_w * lam
         if f_trac > 0.0:
@@ -855,26 +864,14 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
         a_last += ((v_new - v) / dt - a_last) * filt
         s = s_new
         v = v_new
-        if not trace and not dwelling and err < 2.0 and err > -2.0 and acc_pedal < 0.999:
-            integ += p[L.C_KI] * err * dt
-            if integ > 0.3:
-                integ = 0.3
-            if integ < -0.3:
-                integ = -0.3
+        if not trace and not dwelling:
+            integ = _integrate(integ, err, acc_pedal, p[L.C_KI], dt)
         if v > v_max:
             v_max = v
         if dwelling:
             e[L.O_DWELL] += dt
-            dwell -= dt
-            if dwell <= 1e-9:
-                dwelling = False
-                k_stop += 1
-                if k_stop >= n_stop:
-                    done = True
-        if trace and t >= tr_dt * (n_tr - 1) - 1e-9:
-            done = True
-        if not trace and s >= s_end and k_stop >= n_stop:
-            done = True
+        dwelling, dwell, k_stop, done = _progress(trace, dwelling, dwell, k_stop, n_stop, t, dt,
+                                                  s, s_end, tr_dt, n_tr)
     i, w = _route_at(s, ds, n)
     o[:] = e
     o[L.O_DIST] = s

@@ -115,3 +115,12 @@ def test_cli_performance_json():
               "startability_continuous_pct", "startability_peak_pct"):
         assert k in d
     assert d["max_speed_kph"] == pytest.approx(141.9, rel=0.1)
+
+
+def test_cli_impossible_grade_is_refused(tmp_path):
+    coords = [[-122.4, 47.25 + k * 0.001, 0.4 * 111.0 * k] for k in range(30)]
+    f = tmp_path / "wall.geojson"
+    f.write_text(json.dumps({"type": "LineString", "coordinates": coords}))
+    p = run_dray("simulate", str(f))
+    assert p.returncode == 1 and "Traceback" not in p.stderr
+    assert "beyond the physical bound of +-30 %" in p.stderr.splitlines()[-1]
