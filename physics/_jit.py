@@ -6,8 +6,9 @@ They stay callable from Python with plain floats for tests and exploration.
 
 Compiled code is cached on disk.  numba invalidates a cached function only
 when its *own* file changes, not when a component it inlines from another
-file does, so the cache lives in a folder named after a hash of all physics
-sources: any edit to the physics gets a fresh cache.  The folder is
+file does, so the cache lives in a folder named after a hash of the physics
+modules with compiled code (and the kernel's index layout): any edit to them
+gets a fresh cache.  The folder is
 ``$NUMBA_CACHE_DIR/dray-<hash>`` or ``~/.cache/dray/numba-<hash>``.
 """
 
@@ -22,10 +23,14 @@ from numba import njit as _njit
 
 
 def _source_hash() -> str:
+    """Hash of every physics module with compiled code, and of the kernel's index layout."""
     h = hashlib.sha256()
     for f in sorted(Path(__file__).parent.glob("*.py")):
+        text = f.read_bytes()
+        if f.name != "layout.py" and b"@jit" not in text and b"@njit" not in text:
+            continue
         h.update(f.name.encode())
-        h.update(f.read_bytes())
+        h.update(text)
     h.update(numba.__version__.encode())
     return h.hexdigest()[:12]
 

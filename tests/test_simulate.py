@@ -286,3 +286,15 @@ def test_simulate_results_have_units_and_all_summary_fields():
         assert key in dz
     t = load_truck("diesel")
     assert dz["fuel_kg"] / dz["fuel_l"] == pytest.approx(t.engine.fuel_density_kg_per_l)
+
+
+def test_simulate_every_output_is_in_the_glossary():
+    from dray.physics import layout
+    from dray.physics.glossary import GLOSSARY
+
+    for truck in ("electric", "diesel"):
+        d = simulate(make_vehicle(truck), read_geojson(TACOMA), Weather()).to_dict()
+        missing = [k for k in d if k not in GLOSSARY]
+        assert not missing, missing
+    assert all(ch in GLOSSARY for ch in layout.RECORD)
+    assert all(v.unit and v.meaning for v in GLOSSARY.values())
