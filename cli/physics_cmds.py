@@ -47,6 +47,9 @@ def _atomic_write(path: Path, write) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -177,7 +180,6 @@ def _plain(x):
 
 
 def _print_summary(d: dict) -> None:
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
@@ -209,7 +211,14 @@ def _print_summary(d: dict) -> None:
     row("auxiliaries [kWh]", d["aux_kwh"])
     for k, v in d["aux_by_component_kwh"].items():
         row(f"  {k.replace('_', ' ')} [kWh]", v)
-    Console().print(t)
+    _console().print(t)
+
+
+def _console():
+    """A rich console; 110 columns when writing to a file or pipe (rich would use 80)."""
+    from rich.console import Console
+
+    return Console() if sys.stdout.isatty() else Console(width=110)
 
 
 def performance_cmd(
@@ -225,20 +234,19 @@ def performance_cmd(
         for t in trucks:
             typer.echo(json.dumps({"truck": t, **tables[t]}))
         return
-    from rich.console import Console
     from rich.table import Table
     from rich.text import Text
 
     tab = Table(title="dray performance: 27.2 t (60,000 lb), 25 degC, container configuration")
     tab.add_column("figure")
-    tab.add_column("drayage requirement", justify="right")
+    tab.add_column("requirement", justify="right")
     for t in trucks:
-        tab.add_column(f"{t} (simulated)", justify="right")
-        tab.add_column(f"{t} (reference)", justify="right")
+        tab.add_column(f"{t}\nsimulated", justify="right")
+        tab.add_column(f"{t}\nreference", justify="right")
     for key, label in LABELS.items():
         cells = [Text(label), REQUIREMENT.get(key, "-")]
         for t in trucks:
             v, ref = tables[t][key], REFERENCE[t][key]
             cells += [f"{v:.1f}", f"{ref:.1f}"]
         tab.add_row(*cells)
-    Console().print(tab)
+    _console().print(tab)

@@ -272,8 +272,10 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
     # state
     t = 0.0
     s = 0.0
-    v = 0.0
+    v = p[L.C_V0]
     gear = 0
+    while gear < ratios.shape[0] - 1 and v / r_w * ratios[gear] * fd_we >= 0.95 * w_max:
+        gear += 1  # a cycle that starts at speed starts in a gear that can run it
     shift_left = 0.0
     t_shift = -1e9
     integ = 0.0
@@ -633,8 +635,10 @@ def _diesel_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a, f
 
     t = 0.0
     s = 0.0
-    v = 0.0
+    v = p[L.C_V0]
     gear = 0
+    while gear < ratios.shape[0] - 1 and v / r_w * ratios[gear] * fd > p[L.D_UPL]:
+        gear += 1  # a cycle that starts at speed starts in an economy gear for that speed
     shift_left = 0.0
     t_shift = -1e9
     integ = 0.0

@@ -261,6 +261,7 @@ def _common_row(veh: Vehicle, route: Route, cycle: DriveCycle | None, wx: dict,
     row[L.C_LAUNCH] = 1.0 if st.launch_test else 0.0
     if cycle is not None:
         row[L.C_TMAX] = float(cycle.time_s[-1]) + st.dt_s
+        row[L.C_V0] = float(cycle.speed_mps[0])  # a cycle may start at speed
     else:
         free = float(np.sum(route.ds_m / _limits(veh, route)))
         row[L.C_TMAX] = st.time_limit_factor * free + float(np.sum(route.stop_dwell_s)) + 1800.0
