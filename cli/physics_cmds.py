@@ -164,19 +164,7 @@ def summary_dict(res) -> dict:
         d.update({"fuel_l": res.fuel_l, "fuel_kg": res.fuel_kg, "l_per_100km": res.l_per_100km,
                   "fuel_kwh": res.fuel_kwh})
     d["energy_balance_kwh"] = {k: float(v) for k, v in res.energy_balance_kwh.items()}
-    return _plain(d)
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, bool) or x is None or isinstance(x, str):
-        return x
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return x
-    return int(f) if isinstance(x, int) else f
+    return {k: (float(v) if isinstance(v, float) else v) for k, v in d.items()}
 
 
 def _print_summary(d: dict) -> None:

@@ -220,13 +220,13 @@ def _route_of(item: Route | DriveCycle) -> tuple[Route, DriveCycle | None]:
 
 
 def _common_row(veh: Vehicle, route: Route, cycle: DriveCycle | None, wx: dict,
-                st: Settings, extra_mass_eq: float) -> np.ndarray:
+                st: Settings) -> np.ndarray:
     road, tyre, drv = veh.road, veh.road.tyre, veh.driver
     cfg = road.configs[veh.config]
     row = np.zeros(L.NC)
     m = veh.gross_mass_kg
     row[L.C_MASS] = m
-    row[L.C_MEQ] = m * (1.0 + tyre.rotating_mass_fraction) + extra_mass_eq
+    row[L.C_MEQ] = m * (1.0 + tyre.rotating_mass_fraction)
     row[L.C_G] = road.limits.gravity_mps2
     row[L.C_AREA] = road.limits.frontal_area_m2
     row[L.C_CD0] = cfg.cd0
@@ -446,8 +446,7 @@ def _run_group(items: list[tuple[Vehicle, Route, DriveCycle | None, Weather]],
         wx = weather.on_grid(route.elevation_m)
         wxs.append(wx)
         grids.append(route)
-        extra = 0.0
-        row_c = _common_row(veh, route, cycle, wx, st, extra)
+        row_c = _common_row(veh, route, cycle, wx, st)
         row_s = _electric_row(veh, st, wx) if electric else _diesel_row(veh)
         rows.append(np.concatenate([row_c, row_s]))
         vl = _limits(veh, route)
