@@ -11,6 +11,7 @@ import sys
 import warnings
 
 import typer
+from dray.cli.dataset_cmds import dataset_app
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
 
 app = typer.Typer(
@@ -24,6 +25,7 @@ app = typer.Typer(
 # single commands; command groups (dataset, surrogate) are added with add_typer as they come
 app.command("simulate")(simulate_cmd)
 app.command("performance")(performance_cmd)
+app.add_typer(dataset_app)
 
 
 @app.callback(invoke_without_command=True)

@@ -1,0 +1,394 @@
+"""Build a designed-experiment dataset: partitions of simulated trips -> Parquet + manifest.
+
+Layout of a dataset folder::
+
+    manifest.json              spec, seed, code version, parameter hashes, partitions
+    parts/part-00000.parquet   one row per trip (factors, route/weather stats, results)
+    routes/<port>/<route>_<direction>.geojson   every route of the design
+
+Runs are cut into fixed partitions; each partition is simulated in one batch
+(in this process, a local process pool, or on a Dask cluster) and written
+atomically (temporary file + rename) by the coordinating process, which then
+rewrites the manifest atomically.  A killed build rerun with ``resume=True``
+keeps every partition the manifest lists (checked by sha256) and computes the
+rest: nothing is lost or duplicated.  ``manifest.json`` says
+``"complete": true`` only when every partition is in.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from dray.physics.errors import DrayError
+
+from .design import Spec, design_table
+from .ports import load_port
+from .routes import RouteSpec, geojson_text, major_places, route_distance_km, route_geojson, to_route
+from .summary import route_summary, weather_summary
+from .weather import trip_day
+
+FORMAT = 1
+PART_DIR = "parts"
+
+
+class BuildError(DrayError):
+    pass
+
+
+@dataclass(frozen=True)
+class PartitionTask:
+    spec_source: dict
+    index: int
+    start: int
+    stop: int
+
+
+# --------------------------------------------------------------------------- workers
+_ROUTE_CACHE: dict[tuple, tuple] = {}
+
+
+def _route(port_name: str, index: int, seed: int, lo: float, hi: float, direction: str):
+    key = (port_name, index, seed, lo, hi, direction)
+    hit = _ROUTE_CACHE.get(key)
+    if hit is None:
+        port = load_port(port_name)
+        spec = RouteSpec(port_name, index, seed, route_distance_km(port_name, index, seed, lo, hi))
+        obj = route_geojson(port, spec, direction)
+        r = to_route(obj)
+        hit = (port, spec, r, major_places(r), route_summary(r))
+        if len(_ROUTE_CACHE) > 512:
+            _ROUTE_CACHE.clear()
+        _ROUTE_CACHE[key] = hit
+    return hit
+
+
+def simulate_partition(task: PartitionTask) -> pd.DataFrame:
+    """Simulate the runs of one partition (pure function of the task: any process can run it)."""
+    import warnings
+
+    from dray.physics import make_vehicle, simulate_batch
+    from dray.physics.errors import DrayWarning
+
+    from .design import _validate
+
+    spec = _validate(task.spec_source, "manifest")
+    runs = design_table(spec).iloc[task.start:task.stop]
+    lo, hi = spec.distance_km
+    scen, rows = [], []
+    for r in runs.itertuples(index=False):
+        port, rspec, route, places, rsum = _route(r.port, int(r.route), spec.seed, lo, hi,
+                                                  r.direction)
+        day = trip_day(port, route, r.direction, int(r.month), r.day_type, spec.seed,
+                       int(r.route), places)
+        truck = r.truck
+        bkwh = float(r.battery_kwh) if truck == "electric" else None
+        soc0 = float(r.soc0) if truck == "electric" else None
+        kw = {"config": r.config, "driver": r.driver, "battery_kwh": bkwh, "soc0": soc0}
+        if "gross_mass_kg_u" in runs.columns:
+            glo, ghi = r.gross_mass_kg_lo, r.gross_mass_kg_hi
+            veh = make_vehicle(truck, gross_mass_kg=glo + (ghi - glo) * r.gross_mass_kg_u, **kw)
+        else:
+            probe = make_vehicle(truck, payload_kg=0.0, **kw)
+            from dray.physics.simulate import gross_mass_limit_kg
+
+            cap = max(0.0, gross_mass_limit_kg(truck) - probe.empty_mass_kg)
+            plo = min(r.payload_kg_lo, cap)
+            phi = min(r.payload_kg_hi, cap)
+            payload = 0.0 if r.config == "bobtail" else plo + (phi - plo) * r.payload_kg_u
+            veh = make_vehicle(truck, payload_kg=payload, **kw)
+        grid = day.weather.on_grid(route.elevation_m)
+        row = {"run_id": int(r.run_id), "partition": task.index, "port": r.port,
+               "route_index": int(r.route), "route_id": rspec.route_id, "direction": r.direction,
+               "route_file": f"routes/{r.port}/{rspec.route_id}_{r.direction}.geojson",
+               "month": int(r.month), "season": SEASON[int(r.month)], "day_type": r.day_type,
+               "day_of_month": day.day, "representative_temp_k": day.representative_temp_k,
+               "truck": truck, "config": r.config, "driver": r.driver,
+               "battery_kwh": np.nan if bkwh is None else veh.battery_kwh,
+               "soc0": np.nan if soc0 is None else soc0,
+               "payload_kg": veh.payload_kg, "gross_mass_kg": veh.gross_mass_kg}
+        row.update({f"route_{k}" if k == "distance_km" else k: v for k, v in rsum.items()})
+        row.update(weather_summary(route, grid))
+        rows.append(row)
+        scen.append((veh, route, day.weather))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DrayWarning)
+        results = simulate_batch(scen)
+    for row, res in zip(rows, results, strict=True):
+        row.update(_flatten(res.to_dict()))
+    return pd.DataFrame(rows)
+
+
+SEASON = {12: "winter", 1: "winter", 2: "winter", 3: "spring", 4: "spring", 5: "spring",
+          6: "summer", 7: "summer", 8: "summer", 9: "autumn", 10: "autumn", 11: "autumn"}
+RESULT_SKIP = {"truck", "config", "route", "gross_mass_kg", "payload_kg", "battery_kwh",
+               "initial_soc"}
+ALL_RESULT_COLUMNS = (
+    "distance_km", "duration_s", "mean_speed_kph", "completed", "trace_miss_share",
+    "stop_time_s", "aux_kwh", "mean_temp_c", "stuck", "battery_out_kwh", "regen_kwh",
+    "battery_net_kwh", "kwh_per_100km", "final_soc", "min_soc", "max_cell_temp_c",
+    "battery_depleted", "fuel_kg", "fuel_l", "l_per_100km", "fuel_kwh",
+    "aux_hvac_kwh", "aux_air_brake_kwh", "aux_rest_kwh", "aux_btms_heater_kwh",
+    "aux_btms_chiller_kwh",
+)
+
+
+def _flatten(d: dict) -> dict:
+    out = {}
+    for k, v in d.items():
+        if k in RESULT_SKIP or k == "energy_balance_kwh":
+            continue
+        if k == "aux_by_component_kwh":
+            for c, x in v.items():
+                out[f"aux_{c}_kwh"] = float(x)
+        else:
+            out[k] = v
+    # same columns for both powertrains (NaN where a quantity does not apply)
+    for k in ALL_RESULT_COLUMNS:
+        out.setdefault(k, np.nan)
+    for k in ("completed", "stuck", "battery_depleted"):
+        out[k] = out[k] is True  # NaN (diesel) reads as False
+    return {k: out[k] for k in ALL_RESULT_COLUMNS}
+
+
+# --------------------------------------------------------------------------- files
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _atomic_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_partition(df: pd.DataFrame, path: Path) -> str:
+    """Write one partition atomically; returns its sha256 (deterministic bytes)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata(None)  # no pandas/library version in the bytes
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd", write_statistics=True)
+    data = sink.getvalue().to_pybytes()
+    _atomic_bytes(path, data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def param_hashes() -> dict[str, str]:
+    from dray.physics import load_cell, load_road_load, load_truck
+    from dray.physics.params import DATA, _digest
+
+    from .ports import PORTS
+
+    return {"electric_tractor": load_truck("electric").digest,
+            "diesel_tractor": load_truck("diesel").digest, "cell": load_cell().digest,
+            "road_load": load_road_load().digest, "drivers": _digest(DATA / "drivers.toml"),
+            **{f"port_{p}": load_port(p).digest for p in PORTS}}
+
+
+def code_version() -> str:
+    import dray
+
+    return dray.__version__
+
+
+def _manifest(spec: Spec, parts: dict[int, dict], n_parts: int, execution: dict) -> dict:
+    listed = [parts[i] for i in sorted(parts)]
+    return {"format": FORMAT, "dataset": "dray designed experiment", "spec": spec.source,
+            "spec_digest": spec.digest, "seed": spec.seed, "n": spec.n,
+            "code_version": code_version(), "param_hashes": param_hashes(),
+            "n_partitions": n_parts, "partitions": listed,
+            "rows": int(sum(p["rows"] for p in listed)),
+            "complete": len(listed) == n_parts, "execution": execution}
+
+
+def read_manifest(out: Path) -> dict:
+    p = Path(out) / "manifest.json"
+    if not p.is_file():
+        raise BuildError(f"{out} is not a dray dataset (no manifest.json)")
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as exc:
+        raise BuildError(f"{p} is not valid JSON: {exc}") from None
+
+
+def _prepare_out(out: Path, spec: Spec, resume: bool) -> dict[int, dict]:
+    if out.exists() and not out.is_dir():
+        raise BuildError(f"--out {out} exists and is not a folder")
+    existing = [p for p in out.iterdir()] if out.is_dir() else []
+    if existing and not resume:
+        raise BuildError(f"--out {out} is not empty ({len(existing)} entries); choose an empty "
+                         "folder, or pass --resume to continue a build there")
+    try:
+        (out / PART_DIR).mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise BuildError(f"--out {out} is not writable: {exc.strerror or exc}") from None
+    if not existing:
+        return {}
+    try:
+        man = read_manifest(out)
+    except BuildError:
+        if (out / "manifest.json").exists():
+            raise
+        return {}  # killed before the first manifest: start over in place
+    if man.get("spec_digest") != spec.digest:
+        raise BuildError(f"--resume: {out} holds another design (spec digest "
+                         f"{man.get('spec_digest')} != {spec.digest}); use the same spec, n, seed "
+                         "and --set values, or another folder")
+    keep = {}
+    for p in man.get("partitions", []):
+        f = out / p["file"]
+        if f.is_file() and _sha256(f) == p["sha256"]:
+            keep[int(p["index"])] = p
+    return keep
+
+
+def _write_routes(out: Path, spec: Spec) -> None:
+    lo, hi = spec.distance_km
+    ports = spec.factors["port"]["levels"]
+    routes = spec.factors["route"]["levels"]
+    dirs = spec.factors["direction"]["levels"]
+    for port_name in sorted(set(ports)):
+        port = load_port(port_name)
+        folder = out / "routes" / port_name
+        folder.mkdir(parents=True, exist_ok=True)
+        for k in sorted(set(routes)):
+            rs = RouteSpec(port_name, int(k), spec.seed,
+                           route_distance_km(port_name, int(k), spec.seed, lo, hi))
+            for d in sorted(set(dirs)):
+                f = folder / f"{rs.route_id}_{d}.geojson"
+                if not f.exists():
+                    _atomic_bytes(f, geojson_text(route_geojson(port, rs, d)).encode())
+
+
+def _worker_init() -> None:  # pragma: no cover - runs in pool processes
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def build_dataset(spec: Spec, out: str | Path, *, workers: int = 1, scheduler: str | None = None,
+                  resume: bool = False,
+                  progress: Callable[[int, int, int], None] | None = None) -> dict:
+    """Build (or resume) the dataset of ``spec`` in ``out``; returns the final manifest.
+
+    ``progress(rows_done, rows_total, rows_this_session)`` is called after each partition.
+    """
+    out = Path(out)
+    client = _dask_client(scheduler) if scheduler else None  # fail before touching --out
+    try:
+        return _build(spec, out, workers, scheduler, client, resume, progress)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
+    keep = _prepare_out(out, spec, resume)
+    n_parts = int(np.ceil(spec.n / spec.partition_size))
+    tasks = [PartitionTask(spec.source, i, i * spec.partition_size,
+                           min(spec.n, (i + 1) * spec.partition_size))
+             for i in range(n_parts) if i not in keep]
+    execution = {"scheduler": scheduler or "local", "workers": workers}
+    parts = dict(keep)
+    _atomic_bytes(out / "manifest.json",
+                  (json.dumps(_manifest(spec, parts, n_parts, execution), indent=1) + "\n").encode())
+    _write_routes(out, spec)
+    done_rows = sum(p["rows"] for p in parts.values())
+    session = 0
+    if progress:
+        progress(done_rows, spec.n, 0)
+
+    def finished(task: PartitionTask, df: pd.DataFrame) -> None:
+        nonlocal done_rows, session
+        rel = f"{PART_DIR}/part-{task.index:05d}.parquet"
+        sha = write_partition(df, out / rel)
+        parts[task.index] = {"index": task.index, "file": rel, "rows": len(df), "sha256": sha}
+        man = _manifest(spec, parts, n_parts, execution)
+        _atomic_bytes(out / "manifest.json", (json.dumps(man, indent=1) + "\n").encode())
+        done_rows += len(df)
+        session += len(df)
+        if progress:
+            progress(done_rows, spec.n, session)
+
+    if client is not None:
+        _run_dask(client, tasks, finished)
+    elif workers <= 1 or len(tasks) <= 1:
+        for t in tasks:
+            finished(t, simulate_partition(t))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                 initializer=_worker_init) as pool:
+            futs = {pool.submit(simulate_partition, t): t for t in tasks}
+            for f in as_completed(futs):
+                finished(futs[f], f.result())
+    return read_manifest(out)
+
+
+def _dask_client(address: str):
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover
+        raise BuildError("--scheduler needs the 'distributed' package (pip install "
+                         "'dray[dask]')") from None
+    if not address.startswith(("tcp://", "tls://", "ws://", "wss://")):
+        raise BuildError(f"--scheduler {address!r} must be an address like tcp://HOST:PORT")
+    try:
+        return Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise BuildError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+
+
+def _run_dask(client, tasks: list[PartitionTask], finished) -> None:
+    from distributed import as_completed
+
+    futs = client.map(simulate_partition, tasks, pure=False)
+    index = {f.key: t for f, t in zip(futs, tasks, strict=True)}
+    for fut in as_completed(futs):
+        finished(index[fut.key], fut.result())
+
+
+def read_dataset(path: str | Path) -> pd.DataFrame:
+    """All rows of a dataset folder (partitions in order), checked against the manifest."""
+    out = Path(path)
+    man = read_manifest(out)
+    frames = []
+    for p in man["partitions"]:
+        f = out / p["file"]
+        if not f.is_file():
+            raise BuildError(f"dataset {out}: partition file {p['file']} is missing")
+        frames.append(pd.read_parquet(f))
+    if not frames:
+        raise BuildError(f"dataset {out} has no partitions yet")
+    return pd.concat(frames, ignore_index=True).sort_values("run_id", ignore_index=True)
+
+
+def eta_text(t0: float, done: int, total: int, session: int) -> str:
+    el = time.perf_counter() - t0
+    rate = session / el if el > 0 and session else 0.0
+    if rate <= 0:
+        return f"{done}/{total} trips"
+    return f"{done}/{total} trips, {rate * 60:.0f} trips/min, ETA {(total - done) / rate:.0f} s"

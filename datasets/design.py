@@ -1,0 +1,235 @@
+"""Designed experiments: a TOML spec -> a table of runs (one simulated trip each).
+
+Spec::
+
+    [design]   name, n (runs), seed, partition_size
+    [routes]   per_port (routes generated per port), distance_km = [lo, hi]
+    [factors]  port, route, direction, month, day_type, truck, config, battery_kwh,
+               driver = { levels = [...] }      (repeated levels weight the strata;
+                                                  route = { levels = "all" } or indices)
+               payload_kg, soc0 = { range = [lo, hi] }
+
+Categorical factors are stratified: each level appears equally often (in
+proportion to its weight), in an order shuffled by the seed.  Continuous
+factors come from a scrambled Sobol sequence (``scipy.stats.qmc``), a
+space-filling design; ``payload_kg`` is mapped onto what the truck, pack and
+configuration can legally carry.  ``--set FACTOR=VALUE`` pins a factor to one
+value.  A seed fixes everything: the same spec gives the same table.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from dray.physics.errors import DrayError, did_you_mean
+
+from .ports import PORTS
+from .weather import DAY_TYPES
+
+SPECS = resources.files("dray.datasets") / "data" / "specs"
+BUILTIN = ("default", "holdout")
+
+CATEGORICAL = {
+    "port": list(PORTS), "direction": ["outbound", "inbound"], "month": list(range(1, 13)),
+    "day_type": list(DAY_TYPES), "truck": ["electric", "diesel"],
+    "config": ["container", "bobtail", "flatbed"], "driver": ["conservative", "calm", "aggressive"],
+}
+CONTINUOUS = {"payload_kg": (0.0, 20_000.0), "soc0": (0.05, 1.0)}
+ALL_FACTORS = [*CATEGORICAL, "route", "battery_kwh", *CONTINUOUS]
+
+
+class SpecError(DrayError):
+    exit_code = 2
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    n: int
+    seed: int
+    partition_size: int
+    routes_per_port: int
+    distance_km: tuple[float, float]
+    factors: dict[str, dict]
+    source: dict
+
+    @property
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.source, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def load_spec(name_or_path: str = "default", *, n: int | None = None, seed: int | None = None,
+              sets: list[str] | None = None) -> Spec:
+    """A built-in spec by name or a TOML file, with overrides; validated."""
+    p = Path(name_or_path)
+    if name_or_path in BUILTIN:
+        text = (SPECS / f"{name_or_path}.toml").read_text()
+    elif p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise SpecError(f"spec file not found: {p}")
+        text = p.read_text()
+    else:
+        raise SpecError(f"unknown spec '{name_or_path}'{did_you_mean(name_or_path, BUILTIN)}; "
+                        f"valid: {', '.join(BUILTIN)} or a .toml file")
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"spec {name_or_path} is not valid TOML: {exc}") from None
+    raw = copy.deepcopy(raw)
+    if n is not None:
+        raw.setdefault("design", {})["n"] = n
+    if seed is not None:
+        raw.setdefault("design", {})["seed"] = seed
+    for item in sets or []:
+        _apply_set(raw, item)
+    return _validate(raw, str(name_or_path))
+
+
+def _apply_set(raw: dict, item: str) -> None:
+    if "=" not in item:
+        raise SpecError(f"--set '{item}' must be FACTOR=VALUE")
+    key, val = (x.strip() for x in item.split("=", 1))
+    aliases = {"gross_mass_kg": "gross_mass_kg"}
+    if key not in ALL_FACTORS and key not in aliases:
+        raise SpecError(f"--set: unknown factor '{key}'{did_you_mean(key, ALL_FACTORS)}; valid: "
+                        f"{', '.join(ALL_FACTORS + list(aliases))}")
+    value: Any = val
+    try:
+        value = json.loads(val)
+    except json.JSONDecodeError:
+        value = val
+    f = raw.setdefault("factors", {})
+    if key in CONTINUOUS or key == "gross_mass_kg":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SpecError(f"--set {key}={val}: expected a number")
+        f[key] = {"range": [float(value), float(value)]}
+        if key == "gross_mass_kg":
+            f.pop("payload_kg", None)
+    else:
+        f[key] = {"levels": [value]}
+
+
+def _validate(raw: dict, where: str) -> Spec:
+    for sec in raw:
+        if sec not in ("design", "routes", "factors"):
+            raise SpecError(f"spec {where}: unknown section [{sec}]"
+                            f"{did_you_mean(sec, ['design', 'routes', 'factors'])}")
+    d = raw.get("design", {})
+    r = raw.get("routes", {})
+    for k in d:
+        if k not in ("name", "n", "seed", "partition_size"):
+            raise SpecError(f"spec {where}: unknown key design.{k}")
+    for k in r:
+        if k not in ("per_port", "distance_km"):
+            raise SpecError(f"spec {where}: unknown key routes.{k}")
+    n = d.get("n")
+    if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
+        raise SpecError(f"spec {where}: n = {n!r} must be a whole number > 0")
+    seed = d.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError(f"spec {where}: seed = {seed!r} must be a whole number >= 0")
+    psize = d.get("partition_size", 250)
+    if isinstance(psize, bool) or not isinstance(psize, int) or not 1 <= psize <= 100_000:
+        raise SpecError(f"spec {where}: partition_size = {psize!r} must be 1..100000")
+    per_port = r.get("per_port", 24)
+    if isinstance(per_port, bool) or not isinstance(per_port, int) or not 1 <= per_port <= 10_000:
+        raise SpecError(f"spec {where}: routes.per_port = {per_port!r} must be 1..10000")
+    dist = r.get("distance_km", [5.0, 400.0])
+    if (not isinstance(dist, list) or len(dist) != 2
+            or not all(isinstance(x, (int, float)) for x in dist)
+            or not 2.0 <= dist[0] <= dist[1] <= 600.0):
+        raise SpecError(f"spec {where}: routes.distance_km = {dist!r} must be [lo, hi] with "
+                        "2 <= lo <= hi <= 600")
+    factors = raw.get("factors", {})
+    out: dict[str, dict] = {}
+    for k, v in factors.items():
+        if k not in ALL_FACTORS and k != "gross_mass_kg":
+            raise SpecError(f"spec {where}: unknown factor '{k}'{did_you_mean(k, ALL_FACTORS)}; "
+                            f"valid: {', '.join(ALL_FACTORS)}")
+        if not isinstance(v, dict) or len(v) != 1 or next(iter(v)) not in ("levels", "range"):
+            raise SpecError(f"spec {where}: factor {k} must be {{ levels = [...] }} or "
+                            "{ range = [lo, hi] }")
+        if "levels" in v:
+            lev = v["levels"]
+            if k == "route" and lev == "all":
+                lev = list(range(per_port))
+            if not isinstance(lev, list) or not lev:
+                raise SpecError(f"spec {where}: factor {k} has an empty level list")
+            valid = CATEGORICAL.get(k)
+            for x in lev:
+                if valid is not None and x not in valid:
+                    raise SpecError(f"spec {where}: {k} level {x!r} is not valid; valid: "
+                                    f"{', '.join(map(str, valid))}")
+                if k == "route" and (not isinstance(x, int) or not 0 <= x < per_port):
+                    raise SpecError(f"spec {where}: route level {x!r} outside 0..{per_port - 1}")
+                if k == "battery_kwh" and (not isinstance(x, (int, float)) or not 100 <= x <= 1200):
+                    raise SpecError(f"spec {where}: battery_kwh level {x!r} outside 100..1200")
+            out[k] = {"levels": lev}
+        else:
+            rng = v["range"]
+            lo_hi = CONTINUOUS.get(k, (0.0, 40_000.0))
+            if (not isinstance(rng, list) or len(rng) != 2
+                    or not all(isinstance(x, (int, float)) for x in rng) or rng[0] > rng[1]):
+                raise SpecError(f"spec {where}: factor {k} range {rng!r} is empty or not [lo, hi]")
+            if not lo_hi[0] <= rng[0] <= rng[1] <= lo_hi[1]:
+                raise SpecError(f"spec {where}: factor {k} range {rng} outside "
+                                f"{lo_hi[0]:g}..{lo_hi[1]:g}")
+            out[k] = {"range": [float(rng[0]), float(rng[1])]}
+    for k in ("port", "route", "direction", "month", "day_type", "truck", "config"):
+        if k not in out:
+            raise SpecError(f"spec {where}: factor {k} is missing")
+    out.setdefault("battery_kwh", {"levels": [450.0]})
+    out.setdefault("driver", {"levels": ["conservative"]})
+    out.setdefault("soc0", {"range": [0.9, 0.9]})
+    if "payload_kg" not in out and "gross_mass_kg" not in out:
+        raise SpecError(f"spec {where}: factor payload_kg (or gross_mass_kg) is missing")
+    src = {"design": {"name": d.get("name", "custom"), "n": n, "seed": seed,
+                      "partition_size": psize},
+           "routes": {"per_port": per_port, "distance_km": [float(dist[0]), float(dist[1])]},
+           "factors": out}
+    return Spec(name=str(d.get("name", "custom")), n=n, seed=seed, partition_size=psize,
+                routes_per_port=per_port, distance_km=(float(dist[0]), float(dist[1])),
+                factors=out, source=src)
+
+
+def _stratified(levels: list, n: int, rng: np.random.Generator) -> list:
+    reps = int(np.ceil(n / len(levels)))
+    col = (levels * reps)[:n]
+    order = rng.permutation(n)
+    return [col[i] for i in order]
+
+
+def design_table(spec: Spec) -> pd.DataFrame:
+    """The runs of ``spec``: one row per trip with every factor (continuous in SI units)."""
+    from scipy.stats import qmc
+
+    rng = np.random.default_rng([spec.seed, 11])
+    n = spec.n
+    cols: dict[str, Any] = {"run_id": np.arange(n, dtype=np.int64)}
+    for k in ("port", "route", "direction", "month", "day_type", "truck", "config",
+              "battery_kwh", "driver"):
+        cols[k] = _stratified(list(spec.factors[k]["levels"]), n, rng)
+    cont = [k for k in ("payload_kg", "gross_mass_kg", "soc0") if k in spec.factors]
+    sob = qmc.Sobol(d=len(cont), scramble=True, seed=np.random.default_rng([spec.seed, 12]))
+    # draw the next power of two (Sobol's balance properties) and use the first n points
+    u = sob.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+    for j, k in enumerate(cont):
+        lo, hi = spec.factors[k]["range"]
+        cols[f"{k}_u" if k != "soc0" else k] = u[:, j] if k != "soc0" else lo + (hi - lo) * u[:, j]
+        if k != "soc0":
+            cols[f"{k}_lo"], cols[f"{k}_hi"] = lo, hi
+    df = pd.DataFrame(cols)
+    df["route"] = df["route"].astype(np.int64)
+    df["month"] = df["month"].astype(np.int64)
+    df["battery_kwh"] = df["battery_kwh"].astype(float)
+    df.loc[df.truck == "diesel", ["battery_kwh", "soc0"]] = np.nan
+    return df

@@ -1,0 +1,93 @@
+"""Port parameter sets: location, climatology and terrain of each port region.
+
+Loaded like every parameter file (``{value, source}`` leaves, unknown keys
+refused, see ``dray.physics.params``); temperatures published in degF are
+converted to degC here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from dray.physics.errors import ParameterError, did_you_mean
+from dray.physics.params import Array, _digest, _known, _read_toml, _section
+
+DATA = resources.files("dray.datasets") / "data"
+PORTS = ("savannah", "houston", "seattle_tacoma")
+
+
+@dataclass(frozen=True)
+class PortInfo:
+    name: str
+    title: str
+    terminal_lon: float
+    terminal_lat: float
+    terminal_elevation_m: float
+    climate_station: str
+    monthly_mean_temp_degf: Array
+    monthly_diurnal_range_degf: Array
+    daily_temp_sd_degc: Array
+    monthly_wind_mps: Array
+    monthly_wind_from_deg: Array
+    humidity: float
+
+    def _validate(self, where: str) -> None:
+        for n in ("monthly_mean_temp_degf", "monthly_diurnal_range_degf", "daily_temp_sd_degc",
+                  "monthly_wind_mps", "monthly_wind_from_deg"):
+            if getattr(self, n).size != 12:
+                raise ParameterError(f"{where}.{n} needs 12 monthly values, got "
+                                     f"{getattr(self, n).size}")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    inland_rise_m_per_km: float
+    hill_amplitude_m: float
+    hill_wavelength_km: float
+    mountain_probability: float
+    mountain_height_m: float
+    max_grade: float
+    bearing_sectors_deg: Array
+
+    def _validate(self, where: str) -> None:
+        if self.bearing_sectors_deg.size % 2 or self.bearing_sectors_deg.size == 0:
+            raise ParameterError(f"{where}.bearing_sectors_deg must hold [from, to] pairs")
+        if not 0.0 < self.max_grade <= 0.12:
+            raise ParameterError(f"{where}.max_grade = {self.max_grade} outside 0..0.12")
+
+
+@dataclass(frozen=True)
+class Port:
+    port: PortInfo
+    terrain: Terrain
+    digest: str
+
+    @property
+    def name(self) -> str:
+        return self.port.name
+
+    @property
+    def monthly_mean_temp_c(self) -> np.ndarray:
+        return (self.port.monthly_mean_temp_degf - 32.0) / 1.8
+
+    @property
+    def monthly_diurnal_range_c(self) -> np.ndarray:
+        return self.port.monthly_diurnal_range_degf / 1.8
+
+
+def load_port(name: str, path: str | Path | None = None) -> Port:
+    """Load a port parameter set by name (``savannah``, ``houston``, ``seattle_tacoma``) or file."""
+    if path is None:
+        if name not in PORTS:
+            raise ParameterError(f"unknown port '{name}'{did_you_mean(name, PORTS)}; valid: "
+                                 f"{', '.join(PORTS)}")
+        p = DATA / "ports" / f"{name}.toml"
+    else:
+        p = Path(path)
+    d = _read_toml(p)
+    _known(d, ["port", "terrain"], str(p))
+    return Port(port=_section(PortInfo, d.get("port"), "port"),
+                terrain=_section(Terrain, d.get("terrain"), "terrain"), digest=_digest(p))

@@ -1,0 +1,193 @@
+"""Synthetic drayage routes around a port, written and read as GeoJSON.
+
+No real route data ships, so designed experiments need realistic routes of
+their own.  A route leaves the terminal through the gate (a long stop), runs a
+first-mile/urban arterial section with signals and low limits, a highway
+section (US limits 55-70 mph, with speed-limit drops through interchanges and
+towns), and a last mile with signals to the customer; its elevation profile
+rises inland at the region's rate with rolling hills, and (Seattle/Tacoma) may
+cross a mountain pass; grades are kept within the region's bound.  The
+geometry wanders from the terminal along one of the port's inland bearing
+sectors.
+
+Every route is generated as a GeoJSON ``FeatureCollection`` (one LineString
+per section with ``speed_limit_kph``, Points for stops) and the simulator
+reads it back with :func:`dray.physics.parse_geojson`, so a stored route file
+re-simulates exactly.  ``inbound`` is the same road driven back to the port.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from dray.physics import parse_geojson
+from dray.physics.route import Route
+
+from .ports import PORTS, Port
+
+MPH_KPH = 1.609344
+DIRECTIONS = ("outbound", "inbound")
+STEP_M = 250.0  # vertex spacing of generated polylines
+
+
+@dataclass(frozen=True)
+class RouteSpec:
+    port: str
+    index: int
+    seed: int
+    distance_km: float
+
+    @property
+    def route_id(self) -> str:
+        return f"{self.port}_r{self.index:03d}"
+
+
+def route_distance_km(port: str, index: int, seed: int, lo: float, hi: float) -> float:
+    """Log-uniform distance of route ``index`` (deterministic in port, index and seed)."""
+    rng = np.random.default_rng([seed, PORTS.index(port), index, 1])
+    return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+
+def _sections(rng: np.random.Generator, dist_m: float) -> list[tuple[float, float, str]]:
+    """(length_m, limit_kph, road type) sections of an outbound route."""
+    first = min(0.12 * dist_m, rng.uniform(800.0, 2200.0))
+    last = min(0.15 * dist_m, rng.uniform(1000.0, 4000.0))
+    urban = min(0.3 * dist_m, rng.uniform(2000.0, 8000.0))
+    rest = dist_m - first - last - urban
+    secs = [(first, rng.choice([15.0, 20.0, 25.0]) * MPH_KPH, "port"),
+            (urban, rng.choice([35.0, 40.0, 45.0]) * MPH_KPH, "primary")]
+    if rest < 6000.0:  # a short urban trip: no highway
+        secs.append((max(rest, 0.0), rng.choice([40.0, 45.0]) * MPH_KPH, "primary"))
+    else:
+        base = rng.choice([65.0, 70.0]) * MPH_KPH
+        s = 0.0
+        while s < rest - 1.0:
+            seg = min(rest - s, rng.uniform(8000.0, 40000.0))
+            secs.append((seg, base, "motorway"))
+            s += seg
+            if s < rest - 4000.0 and rng.uniform() < 0.6:
+                drop = min(rest - s, rng.uniform(2000.0, 6000.0))
+                secs.append((drop, rng.choice([45.0, 55.0, 60.0]) * MPH_KPH, "trunk"))
+                s += drop
+    secs.append((last, rng.choice([25.0, 35.0, 45.0]) * MPH_KPH, "secondary"))
+    return [x for x in secs if x[0] > 1.0]
+
+
+def _elevation(rng: np.random.Generator, port: Port, s: np.ndarray) -> np.ndarray:
+    t = port.terrain
+    km = s / 1000.0
+    z = port.port.terminal_elevation_m + t.inland_rise_m_per_km * km
+    for f in (0.5, 1.0, 2.3):
+        lam = t.hill_wavelength_km * f * rng.uniform(0.7, 1.3)
+        amp = t.hill_amplitude_m * rng.uniform(0.4, 1.0) * f**0.5  # longer waves, higher hills
+        z = z + amp * np.sin(2 * math.pi * km / lam + rng.uniform(0, 2 * math.pi))
+    # hills fade in over the first km (terminal and port roads are flat)
+    ramp = np.clip(km / 3.0, 0.0, 1.0)
+    z = port.port.terminal_elevation_m + ramp * (z - port.port.terminal_elevation_m)
+    if t.mountain_probability > 0 and s[-1] > 60_000 and rng.uniform() < t.mountain_probability:
+        centre = min(rng.uniform(0.4, 0.7) * s[-1], 110_000.0)
+        height = t.mountain_height_m * rng.uniform(0.6, 1.0)
+        width = height / (0.55 * t.max_grade) / 2.0  # keeps the pass ramps near 0.55 * max
+        z = z + height * np.exp(-0.5 * ((s - centre) / width) ** 2)
+    # keep every grade within the region's bound: clip the slope and re-integrate
+    ds = np.diff(s)
+    g = np.clip(np.diff(z) / ds, -t.max_grade, t.max_grade)
+    z = np.concatenate([[z[0]], z[0] + np.cumsum(g * ds)])
+    return np.maximum(z, 0.0)
+
+
+def _polyline(rng: np.random.Generator, port: Port, n: int) -> tuple[np.ndarray, np.ndarray]:
+    sec = port.terrain.bearing_sectors_deg.reshape(-1, 2)
+    widths = np.array([(b - a) % 360.0 or 360.0 for a, b in sec])
+    k = rng.choice(len(sec), p=widths / widths.sum())
+    heading = math.radians((sec[k, 0] + rng.uniform(0, widths[k])) % 360.0)
+    lon = np.empty(n)
+    lat = np.empty(n)
+    lon[0], lat[0] = port.port.terminal_lon, port.port.terminal_lat
+    for i in range(1, n):
+        heading += rng.normal(0.0, math.radians(4.0))  # a road wanders around its bearing
+        dn, de = STEP_M * math.cos(heading), STEP_M * math.sin(heading)
+        lat[i] = lat[i - 1] + dn / 110_574.0
+        lon[i] = lon[i - 1] + de / (111_320.0 * math.cos(math.radians(lat[i - 1])))
+    return lon, lat
+
+
+def generate_geojson(port: Port, spec: RouteSpec) -> dict:
+    """The outbound route of ``spec`` as a GeoJSON FeatureCollection (deterministic)."""
+    rng = np.random.default_rng([spec.seed, PORTS.index(port.name), spec.index, 2])
+    dist = spec.distance_km * 1000.0
+    secs = _sections(rng, dist)
+    n = int(math.ceil(dist / STEP_M)) + 1
+    s = np.linspace(0.0, dist, n)
+    lon, lat = _polyline(rng, port, n)
+    z = _elevation(rng, port, s)
+    feats: list[dict] = []
+    stops: list[tuple[float, str, float]] = []
+    start = 0.0
+    for length, limit, road in secs:
+        i0 = int(np.searchsorted(s, start - 1e-6))
+        i1 = min(int(np.searchsorted(s, start + length)), n - 1)
+        coords = [[round(float(lon[i]), 6), round(float(lat[i]), 6), round(float(z[i]), 1)]
+                  for i in range(i0, max(i1, i0 + 1) + 1)]
+        feats.append({"type": "Feature",
+                      "properties": {"speed_limit_kph": round(float(limit), 3), "highway": road},
+                      "geometry": {"type": "LineString", "coordinates": coords}})
+        if road == "port":
+            stops.append((start + rng.uniform(0.2, 0.5) * length, "gate",
+                          round(float(rng.uniform(60.0, 240.0)), 1)))
+        if road in ("primary", "secondary"):
+            pos = start + rng.uniform(300.0, 1000.0)
+            while pos < start + length - 200.0:
+                if rng.uniform() < 0.45:  # the signal is red on arrival
+                    stops.append((pos, "signal", round(float(rng.uniform(10.0, 45.0)), 1)))
+                pos += rng.uniform(500.0, 1200.0)
+        start += length
+    for pos, kind, dwell in stops:
+        i = int(np.clip(np.searchsorted(s, pos), 0, n - 1))
+        feats.append({"type": "Feature", "properties": {"stop": kind, "dwell_s": dwell},
+                      "geometry": {"type": "Point",
+                                   "coordinates": [round(float(lon[i]), 6),
+                                                   round(float(lat[i]), 6)]}})
+    return {"type": "FeatureCollection", "name": f"{spec.route_id}_outbound",
+            "properties": {"synthetic": True, "port": port.name, "route_id": spec.route_id,
+                           "direction": "outbound", "seed": spec.seed,
+                           "distance_km": round(spec.distance_km, 3),
+                           "generator": "dray.datasets.routes"},
+            "features": feats}
+
+
+def reverse_geojson(obj: dict) -> dict:
+    """The same road driven the other way (inbound, back to the port)."""
+    lines = [f for f in obj["features"] if f["geometry"]["type"] == "LineString"]
+    points = [f for f in obj["features"] if f["geometry"]["type"] == "Point"]
+    rev = [{"type": "Feature", "properties": dict(f["properties"]),
+            "geometry": {"type": "LineString",
+                         "coordinates": list(reversed(f["geometry"]["coordinates"]))}}
+           for f in reversed(lines)]
+    props = dict(obj["properties"], direction="inbound")
+    return {"type": "FeatureCollection", "name": obj["name"].replace("_outbound", "_inbound"),
+            "properties": props, "features": rev + [dict(p) for p in points]}
+
+
+def route_geojson(port: Port, spec: RouteSpec, direction: str) -> dict:
+    out = generate_geojson(port, spec)
+    return out if direction == "outbound" else reverse_geojson(out)
+
+
+def geojson_text(obj: dict) -> str:
+    return json.dumps(obj, separators=(",", ":"), sort_keys=True) + "\n"
+
+
+def to_route(obj: dict) -> Route:
+    """Parse a generated route (the same reader a user's route goes through)."""
+    return parse_geojson(obj, name=obj.get("name", "route"))
+
+
+def major_places(route: Route, spacing_km: float = 50.0) -> np.ndarray:
+    """Indices of the route's 'major places' for weather: the ends and every ~50 km between."""
+    n_seg = max(1, int(round(route.length_m / (spacing_km * 1000.0))))
+    d = np.linspace(0.0, route.length_m, n_seg + 1)
+    return np.clip(np.searchsorted(route.distance_m, d), 0, route.distance_m.size - 1)

@@ -1,0 +1,69 @@
+"""Summary statistics of a trip's route and weather (computed from inputs, never from results).
+
+These are the columns every dataset row carries so that surrogate features
+can be computed later without the route files; names carry units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from dray.physics.route import Route
+
+HIGHWAY_KPH = 88.0  # 55 mph and above counts as highway
+
+
+def route_summary(route: Route) -> dict[str, float]:
+    s = route.distance_m
+    ds = np.diff(s)
+    z = route.elevation_m
+    dz = np.diff(z)
+    grade = np.tan(route.grade_rad)
+    g_seg = 0.5 * (grade[1:] + grade[:-1])
+    lim_kph = route.speed_limit_mps * 3.6
+    lim_seg = lim_kph[:-1]
+    length = float(s[-1])
+    km = length / 1000.0
+    absg = np.abs(g_seg)
+    order = np.argsort(absg)
+    cum = np.cumsum(ds[order]) / length
+    p95 = float(absg[order][np.searchsorted(cum, 0.95)]) if absg.size else 0.0
+    drops = int(np.sum(np.diff(lim_kph) < -0.5))
+    mean_lim = float(np.sum(lim_seg * ds) / length)
+    return {
+        "distance_km": km,
+        "elevation_gain_m": float(np.sum(dz[dz > 0])),
+        "elevation_loss_m": float(-np.sum(dz[dz < 0])),
+        "net_elevation_m": float(z[-1] - z[0]),
+        "max_elevation_m": float(z.max()),
+        "min_elevation_m": float(z.min()),
+        "mean_abs_grade_pct": float(np.sum(absg * ds) / length * 100.0),
+        "grade_p95_pct": p95 * 100.0,
+        "share_uphill_gt2pct": float(np.sum(ds[g_seg > 0.02]) / length),
+        "share_downhill_gt2pct": float(np.sum(ds[g_seg < -0.02]) / length),
+        "stops": int(route.stop_distance_m.size),
+        "stops_per_km": float(route.stop_distance_m.size / km),
+        "stop_dwell_s": float(np.sum(route.stop_dwell_s)),
+        "limit_drops_per_km": drops / km,
+        "mean_limit_kph": mean_lim,
+        "sd_limit_kph": float(np.sqrt(np.sum((lim_seg - mean_lim) ** 2 * ds) / length)),
+        "min_limit_kph": float(lim_kph.min()),
+        "share_highway": float(np.sum(ds[lim_seg >= HIGHWAY_KPH]) / length),
+        "free_flow_time_s": float(np.sum(ds / route.speed_limit_mps[:-1])),
+    }
+
+
+def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict[str, float]:
+    """Distance-weighted weather statistics; ``grid`` is ``Weather.on_grid`` output."""
+    ds = np.diff(route.distance_m)
+    w = np.concatenate([[0.0], ds]) + np.concatenate([ds, [0.0]])
+    w = w / w.sum()
+    t_c = grid["temp_k"] - 273.15
+    head = grid["wind_mps"] * np.cos(grid["wind_from_rad"] - route.heading_rad)
+    return {
+        "temp_mean_c": float(np.sum(w * t_c)),
+        "temp_min_c": float(t_c.min()),
+        "temp_max_c": float(t_c.max()),
+        "air_density_mean_kgm3": float(np.sum(w * grid["rho_kgm3"])),
+        "wind_mps": float(np.sum(w * grid["wind_mps"])),
+        "headwind_mean_mps": float(np.sum(w * head)),
+    }

@@ -1,0 +1,377 @@
+"""Designed-experiment datasets: routes, weather, design, builds (local, resumed, Dask), report."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from dray.datasets.build import BuildError, build_dataset, read_dataset, read_manifest
+from dray.datasets.design import SpecError, design_table, load_spec
+from dray.datasets.ports import PORTS, load_port
+from dray.datasets.routes import (
+    RouteSpec,
+    geojson_text,
+    major_places,
+    route_distance_km,
+    route_geojson,
+    to_route,
+)
+from dray.datasets.weather import daily_noon_temps_c, read_weather_csv, representative_days, trip_day
+from dray.physics import read_geojson
+
+from .conftest import run_dray
+
+SPECS = Path(__file__).parent / "specs"
+SMALL = str(SPECS / "small.toml")
+
+
+def _hashes(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted((folder / "parts").glob("*.parquet"))}
+
+
+# --------------------------------------------------------------------------- routes
+@pytest.mark.parametrize("port_name", PORTS)
+def test_datasets_routes_are_realistic_and_round_trip(port_name, tmp_path):
+    port = load_port(port_name)
+    for k in range(4):
+        spec = RouteSpec(port_name, k, 5, route_distance_km(port_name, k, 5, 5.0, 400.0))
+        out = route_geojson(port, spec, "outbound")
+        f = tmp_path / "r.geojson"
+        f.write_text(geojson_text(out))
+        a, b = to_route(out), read_geojson(f)
+        assert np.array_equal(a.elevation_m, b.elevation_m)
+        assert np.array_equal(a.speed_limit_mps, b.speed_limit_mps)
+        assert a.length_m == pytest.approx(spec.distance_km * 1000, rel=0.02)
+        first = out["features"][0]["geometry"]["coordinates"][0]
+        assert first[:2] == pytest.approx([port.port.terminal_lon, port.port.terminal_lat],
+                                          abs=1e-5)
+        grade = np.abs(np.tan(a.grade_rad))
+        assert grade.max() <= port.terrain.max_grade + 0.005
+        mph = a.speed_limit_mps / 0.44704
+        assert mph.min() <= 25.5 and mph.max() <= 70.5  # port roads ... highway
+        assert a.stop_distance_m[0] < 3000  # the terminal gate comes first
+        back = to_route(route_geojson(port, spec, "inbound"))
+        assert back.length_m == pytest.approx(a.length_m, rel=1e-6)
+        assert back.elevation_m[0] == pytest.approx(a.elevation_m[-1], abs=2.0)
+        assert back.stop_distance_m.size == a.stop_distance_m.size
+
+
+def test_datasets_region_relief():
+    def relief(port_name):
+        port = load_port(port_name)
+        vals = []
+        for k in range(12):
+            spec = RouteSpec(port_name, k, 9, 250.0)
+            r = to_route(route_geojson(port, spec, "outbound"))
+            vals.append(np.mean(np.abs(np.tan(r.grade_rad))))
+        return float(np.mean(vals))
+
+    flat = max(relief("savannah"), relief("houston"))
+    assert relief("seattle_tacoma") > 1.5 * flat
+    assert flat < 0.01  # coastal plains: mean absolute grade below 1 %
+
+
+# --------------------------------------------------------------------------- weather
+def test_datasets_weather_month_and_representative_days():
+    port = load_port("savannah")
+    t = daily_noon_temps_c(port, 1, seed=3)
+    assert t.size == 31
+    # the synthetic month keeps the NOAA normal (51.5 degF) plus the noon offset
+    noon = (51.5 - 32) / 1.8 + 0.3 * 22.0 / 1.8
+    assert t.mean() == pytest.approx(noon, abs=1e-9)
+    temps = np.stack([t, t - 1.0, t + 0.5], axis=1)
+    days = representative_days(temps)
+    rms = np.sqrt(np.mean((temps + 273.15) ** 2, axis=1))
+    assert days["cold"] == int(np.argmin(rms)) and days["hot"] == int(np.argmax(rms))
+    assert rms[days["cold"]] <= rms[days["nominal"]] <= rms[days["hot"]]
+
+
+def test_datasets_weather_along_the_route_has_lapse_rate():
+    port = load_port("seattle_tacoma")
+    spec = RouteSpec("seattle_tacoma", 0, 1, 200.0)
+    r = to_route(route_geojson(port, spec, "outbound"))
+    pl = major_places(r)
+    cold = trip_day(port, r, "outbound", 1, "cold", 1, 0, pl)
+    hot = trip_day(port, r, "outbound", 1, "hot", 1, 0, pl)
+    assert cold.representative_temp_k < hot.representative_temp_k
+    grid = cold.weather.on_grid(r.elevation_m)
+    assert np.all(np.isfinite(grid["rho_kgm3"])) and grid["temp_k"].size == r.distance_m.size
+
+
+def test_datasets_measured_weather_csv(tmp_path):
+    r = to_route(route_geojson(load_port("houston"), RouteSpec("houston", 0, 1, 30.0), "outbound"))
+    f = tmp_path / "wx.csv"
+    f.write_text("distance_km,temp_c,wind_mps\n0,10,2\n30,20,4\n")
+    wx = read_weather_csv(f, r)
+    g = wx.on_grid(r.elevation_m)
+    assert g["temp_k"][0] == pytest.approx(283.15) and g["wind_mps"][-1] == pytest.approx(4.0,
+                                                                                         abs=0.2)
+
+
+# --------------------------------------------------------------------------- design
+def test_datasets_design_is_stratified_space_filling_and_seeded():
+    spec = load_spec(SMALL)
+    a, b = design_table(spec), design_table(spec)
+    pd.testing.assert_frame_equal(a, b)
+    for k in ("port", "direction", "truck", "config"):
+        counts = a[k].value_counts()
+        assert counts.max() - counts.min() <= 1, k
+    assert a.payload_kg_u.between(0, 1).all()
+    # space filling: every tenth of the unit interval is visited
+    assert np.histogram(a.payload_kg_u, bins=10, range=(0, 1))[0].min() >= 2
+    other = design_table(load_spec(SMALL, seed=99))
+    assert not a.payload_kg_u.equals(other.payload_kg_u)
+    pinned = design_table(load_spec(SMALL, sets=["truck=electric", "port=houston",
+                                                 "payload_kg=12000"]))
+    assert set(pinned.truck) == {"electric"} and set(pinned.port) == {"houston"}
+
+
+@pytest.mark.parametrize("edit, match", [
+    ({"factors": {"colour": {"levels": ["red"]}}}, "unknown factor 'colour'"),
+    ({"factors": {"payload_kg": {"range": [9000.0, 100.0]}}}, "is empty or not \\[lo, hi\\]"),
+    ({"factors": {"truck": {"levels": []}}}, "empty level list"),
+    ({"design": {"n": 0}}, "n = 0 must be a whole number > 0"),
+    ({"factors": {"month": {"levels": [13]}}}, "month level 13 is not valid"),
+])
+def test_datasets_bad_specs_are_clear_errors(tmp_path, edit, match):
+    import tomllib
+
+    raw = tomllib.loads(Path(SMALL).read_text())
+    for sec, val in edit.items():
+        raw.setdefault(sec, {}).update(val)
+    lines = []
+    for sec, body in raw.items():
+        lines.append(f"[{sec}]")
+        for k, v in body.items():
+            lines.append(f"{k} = {_toml(v)}")
+    f = tmp_path / "bad.toml"
+    f.write_text("\n".join(lines) + "\n")
+    with pytest.raises(SpecError, match=match):
+        load_spec(str(f))
+
+
+def _toml(v):
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml(x)}" for k, x in v.items()) + " }"
+    return json.dumps(v)
+
+
+def test_datasets_unknown_spec_and_set():
+    with pytest.raises(SpecError, match="unknown spec 'defualt' \\(did you mean 'default'\\?\\)"):
+        load_spec("defualt")
+    with pytest.raises(SpecError, match="unknown factor 'pyload_kg'"):
+        load_spec("default", sets=["pyload_kg=3"])
+
+
+# --------------------------------------------------------------------------- builds
+def test_datasets_same_spec_and_seed_give_identical_bytes(tmp_path):
+    spec = load_spec(SMALL)
+    m1 = build_dataset(spec, tmp_path / "a")
+    m2 = build_dataset(spec, tmp_path / "b")
+    assert m1["complete"] and m1["rows"] == spec.n
+    assert _hashes(tmp_path / "a") == _hashes(tmp_path / "b")
+    assert [p["sha256"] for p in m1["partitions"]] == [p["sha256"] for p in m2["partitions"]]
+    df = read_dataset(tmp_path / "a")
+    assert list(df.run_id) == list(range(spec.n))
+    assert df.completed.all()
+    # routes are stored with the dataset, and the manifest names the parameter sets
+    assert (tmp_path / "a" / df.route_file.iloc[0]).is_file()
+    assert read_manifest(tmp_path / "a")["param_hashes"]["electric_tractor"]
+
+
+def test_datasets_build_rerun_matches_row_for_row(tmp_path):
+    """Re-simulating a stored partition gives the stored energies."""
+    from dray.datasets.build import PartitionTask, simulate_partition
+
+    spec = load_spec(SMALL)
+    build_dataset(spec, tmp_path / "a")
+    df = read_dataset(tmp_path / "a")
+    again = simulate_partition(PartitionTask(spec.source, 0, 0, spec.partition_size))
+    cols = ["battery_net_kwh", "fuel_l", "duration_s"]
+    pd.testing.assert_frame_equal(df.iloc[:spec.partition_size][cols].reset_index(drop=True),
+                                  again[cols])
+
+
+def test_datasets_killed_build_resumes_without_loss_or_duplicates(tmp_path):
+    spec = str(SPECS / "resume.toml")
+    ref = tmp_path / "ref"
+    build_dataset(load_spec(spec), ref)
+    out = tmp_path / "killed"
+    exe = Path(sys.executable).with_name("dray")
+    proc = subprocess.Popen([str(exe), "dataset", "build", "--spec", spec, "--out", str(out),
+                             "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    killed_at = None
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            man = json.loads((out / "manifest.json").read_text())
+        except (OSError, json.JSONDecodeError):
+            man = None
+        if man and 2 <= len(man["partitions"]) < man["n_partitions"]:
+            os.killpg(proc.pid, signal.SIGKILL)
+            killed_at = len(man["partitions"])
+            break
+        time.sleep(0.01)
+    proc.wait(timeout=30)
+    assert killed_at is not None, "the build finished before it could be killed"
+    assert not read_manifest(out)["complete"]
+    p = run_dray("dataset", "build", "--spec", spec, "--out", str(out), "--resume", "--workers",
+                 "1", "--quiet")
+    assert p.returncode == 0, p.stderr
+    man = read_manifest(out)
+    assert man["complete"] and man["rows"] == 240
+    a, b = read_dataset(out), read_dataset(ref)
+    pd.testing.assert_frame_equal(a, b)
+    assert a.run_id.is_unique and len(a) == 240
+    assert _hashes(out) == _hashes(ref)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_datasets_dask_cluster_build_equals_local(tmp_path):
+    pytest.importorskip("distributed")
+    bindir = Path(sys.executable).parent
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
+    procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1",
+                               "--port", str(port), "--no-dashboard"], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)]
+    try:
+        time.sleep(1.0)
+        for _ in range(2):
+            procs.append(subprocess.Popen([str(bindir / "dask"), "worker", addr, "--nthreads",
+                                           "1", "--nworkers", "1", "--no-dashboard"], env=env,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                          start_new_session=True))
+        from distributed import Client
+
+        with Client(addr, timeout="30s") as c:
+            c.wait_for_workers(2, timeout=60)
+        spec = load_spec(SMALL)
+        man = build_dataset(spec, tmp_path / "dask", scheduler=addr)
+        assert man["complete"] and man["execution"]["scheduler"] == addr
+        build_dataset(spec, tmp_path / "local")
+        pd.testing.assert_frame_equal(read_dataset(tmp_path / "dask"),
+                                      read_dataset(tmp_path / "local"))
+        assert _hashes(tmp_path / "dask") == _hashes(tmp_path / "local")
+    finally:
+        for p in procs:
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        for p in procs:
+            p.wait(timeout=30)
+
+
+def test_datasets_bad_out_and_scheduler(tmp_path):
+    spec = load_spec(SMALL)
+    out = tmp_path / "full"
+    out.mkdir()
+    (out / "something.txt").write_text("keep me")
+    with pytest.raises(BuildError, match="is not empty .* pass --resume"):
+        build_dataset(spec, out)
+    assert (out / "something.txt").read_text() == "keep me"
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(BuildError, match="not writable|not a folder"):
+        build_dataset(spec, f / "sub")
+    with pytest.raises(BuildError, match="must be an address like tcp://HOST:PORT"):
+        build_dataset(spec, tmp_path / "x", scheduler="localhost:1")
+    assert not (tmp_path / "x").exists()
+    other = load_spec(SMALL, seed=123)
+    build_dataset(spec, tmp_path / "done")
+    with pytest.raises(BuildError, match="holds another design"):
+        build_dataset(other, tmp_path / "done", resume=True)
+
+
+def test_datasets_unreachable_scheduler_leaves_nothing(tmp_path):
+    port = _free_port()
+    p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"),
+                 "--scheduler", f"tcp://127.0.0.1:{port}", timeout=120)
+    assert p.returncode == 1 and "Traceback" not in p.stderr
+    assert "cannot reach the Dask scheduler" in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------- findings
+@pytest.fixture(scope="module")
+def findings(tmp_path_factory):
+    out = tmp_path_factory.mktemp("findings") / "ds"
+    build_dataset(load_spec(str(SPECS / "findings.toml")), out)
+    df = read_dataset(out)
+    df["energy"] = df.kwh_per_100km.fillna(df.l_per_100km)
+    return out, df
+
+
+@pytest.mark.parametrize("truck", ["electric", "diesel"])
+def test_datasets_finding_winter_above_summer(findings, truck):
+    df = findings[1]
+    d = df[df.truck == truck].groupby("season").energy.mean()
+    assert d["winter"] > 1.03 * d["summer"]
+
+
+@pytest.mark.parametrize("truck", ["electric", "diesel"])
+def test_datasets_finding_seattle_above_gulf_and_atlantic(findings, truck):
+    d = findings[1][lambda x: x.truck == truck].groupby("port").energy.mean()
+    assert d["seattle_tacoma"] > max(d["savannah"], d["houston"])
+
+
+@pytest.mark.parametrize("truck", ["electric", "diesel"])
+def test_datasets_finding_outbound_above_inbound(findings, truck):
+    d = findings[1][lambda x: x.truck == truck].groupby("direction").energy.mean()
+    assert d["outbound"] > 1.02 * d["inbound"]
+
+
+def test_datasets_finding_btms_heating_dominates_cold_days(findings):
+    df = findings[1]
+    cold = df[(df.truck == "electric") & (df.season == "winter") & (df.day_type == "cold")]
+    comp = cold[["aux_hvac_kwh", "aux_btms_heater_kwh", "aux_btms_chiller_kwh",
+                 "aux_air_brake_kwh", "aux_rest_kwh"]].mean()
+    assert comp.idxmax() == "aux_btms_heater_kwh"
+    assert comp["aux_btms_heater_kwh"] / comp.sum() > 0.35
+
+
+def test_datasets_report_and_describe_cli(findings, tmp_path):
+    out, df = findings
+    p = run_dray("dataset", "describe", str(out), "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["rows"] == len(df) and d["complete"] and d["not_completed"] == 0
+    p = run_dray("dataset", "report", str(out), "--out", str(tmp_path / "rep"))
+    assert p.returncode == 0, p.stderr
+    csv = pd.read_csv(tmp_path / "rep" / "energy_by_port_season_band.csv")
+    assert list(csv.columns) == ["truck", "port", "season", "distance_band", "direction",
+                                 "metric", "mean", "sd", "n"]
+    assert set(csv.port) <= {"savannah", "houston", "seattle_tacoma"}
+    assert set(csv.season) <= {"spring", "summer", "autumn", "winter"}
+    assert set(csv.distance_band) <= {"lt80", "80_240", "240_400"}
+    assert csv.n.sum() == len(df)
+    for f in ("report.md", "monthly_energy_by_port.png", "electric_aux_power_by_month_daytype.png"):
+        assert (tmp_path / "rep" / f).stat().st_size > 500
+
+
+def test_datasets_cli_bad_spec_and_out(tmp_path):
+    p = run_dray("dataset", "build", "--spec", "nope", "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and p.stderr.startswith("dray: error: unknown spec 'nope'")
+    p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"), "--n", "0")
+    assert p.returncode == 2 and "n = 0 must be a whole number > 0" in p.stderr
+    assert not (tmp_path / "o").exists()
