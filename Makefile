@@ -26,6 +26,10 @@ demo: $(STAMP)
 	$(DRAY) simulate examples/tacoma_port_to_plateau_dc.geojson --truck electric \
 		--payload-kg 12000 --temp-c 2 --trace out/tacoma_electric.parquet
 	$(DRAY) performance
+	rm -rf out/dataset out/report
+	$(DRAY) dataset build --out out/dataset
+	$(DRAY) dataset describe out/dataset
+	$(DRAY) dataset report out/dataset --out out/report
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -35,6 +39,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py
+	$(PY) benchmarks/bench_dataset.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -38,6 +38,7 @@ def main() -> None:
     args = ap.parse_args()
 
     import numba
+
     from dray.physics import Settings, Weather, make_vehicle, simulate, simulate_batch
 
     numba.set_num_threads(1)

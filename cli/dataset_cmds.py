@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+
 from dray.physics.errors import DrayUsageError
 
 dataset_app = typer.Typer(name="dataset", add_completion=False, no_args_is_help=True,

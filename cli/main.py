@@ -11,6 +11,7 @@ import sys
 import warnings
 
 import typer
+
 from dray.cli.dataset_cmds import dataset_app
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
 

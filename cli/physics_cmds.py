@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+
 from dray.physics.errors import DrayUsageError
 
 TRUCKS = ["electric", "diesel"]

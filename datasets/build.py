@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
 from dray.physics.errors import DrayError
 
 from .design import Spec, design_table

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+
 from dray.physics.errors import DrayError, did_you_mean
 
 from .ports import PORTS

@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
 from dray.physics.errors import ParameterError, did_you_mean
 from dray.physics.params import Array, _digest, _known, _read_toml, _section
 

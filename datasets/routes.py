@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from dray.physics import parse_geojson
 from dray.physics.route import Route
 

@@ -7,6 +7,7 @@ can be computed later without the route files; names carry units.
 from __future__ import annotations
 
 import numpy as np
+
 from dray.physics.route import Route
 
 HIGHWAY_KPH = 88.0  # 55 mph and above counts as highway

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from dray.physics import Weather
 from dray.physics.errors import DrayError, ScenarioError
 from dray.physics.route import Route

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from dray.physics import load_cell, load_road_load, load_truck
 from dray.physics.battery import (
     cell_parameters,

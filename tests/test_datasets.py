@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+
 from dray.datasets.build import BuildError, build_dataset, read_dataset, read_manifest
 from dray.datasets.design import SpecError, design_table, load_spec
 from dray.datasets.ports import PORTS, load_port

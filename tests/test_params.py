@@ -6,6 +6,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+
 from dray.physics import ParameterError, load_cell, load_road_load, load_truck, make_vehicle
 from dray.physics.params import DATA
 

@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
+
 from dray.physics import DrayWarning, RouteError, parse_geojson, read_cycle, read_geojson
 from dray.physics.route import braking_envelope, geodesic_segments, parse_speed
 
