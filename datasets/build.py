@@ -75,7 +75,7 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
     """Simulate the runs of one partition (pure function of the task: any process can run it)."""
     import warnings
 
-    from dray.physics import make_vehicle, simulate_batch
+    from dray.physics import Settings, make_vehicle, simulate_batch
     from dray.physics.errors import DrayWarning
 
     from .design import _validate
@@ -121,7 +121,8 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
         scen.append((veh, route, day.weather))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DrayWarning)
-        results = simulate_batch(scen)
+        # a trip the pack cannot cover still gets its full energy: recharge and drive on
+        results = simulate_batch(scen, Settings(recharge_when_empty=True))
     for row, res in zip(rows, results, strict=True):
         row.update(_flatten(res.to_dict()))
     return pd.DataFrame(rows)
@@ -135,7 +136,7 @@ ALL_RESULT_COLUMNS = (
     "distance_km", "duration_s", "mean_speed_kph", "completed", "trace_miss_share",
     "stop_time_s", "aux_kwh", "mean_temp_c", "stuck", "battery_out_kwh", "regen_kwh",
     "battery_net_kwh", "kwh_per_100km", "final_soc", "min_soc", "max_cell_temp_c",
-    "battery_depleted", "fuel_kg", "fuel_l", "l_per_100km", "fuel_kwh",
+    "battery_depleted", "recharges", "fuel_kg", "fuel_l", "l_per_100km", "fuel_kwh",
     "aux_hvac_kwh", "aux_air_brake_kwh", "aux_rest_kwh", "aux_btms_heater_kwh",
     "aux_btms_chiller_kwh",
 )

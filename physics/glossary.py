@@ -52,8 +52,10 @@ GLOSSARY: dict[str, Variable] = {v.name: v for v in [
     Variable("final_soc", "1", "state of charge at arrival"),
     Variable("min_soc", "1", "lowest state of charge during the trip"),
     Variable("max_cell_temp_c", "degC", "highest cell temperature during the trip"),
-    Variable("battery_depleted", "-", "the trip ended because the battery could not supply the "
-                                      "load"),
+    Variable("battery_depleted", "-", "the battery could not cover the trip on one charge (the "
+                                      "trip ended there, or recharged when that is allowed)"),
+    Variable("recharges", "-", "virtual recharges to the departure SoC the trip needed "
+                               "(Settings(recharge_when_empty=True))"),
     Variable("fuel_kg", "kg", "diesel fuel mass burnt"),
     Variable("fuel_l", "L", "diesel fuel volume burnt (at the fuel density of the parameter set)"),
     Variable("l_per_100km", "L/100 km", "fuel_l per 100 km"),

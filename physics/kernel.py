@@ -342,7 +342,12 @@ def _electric_one(b, p, n, ds, z, alpha_a, vlim, env, head, temp, rho_a, wind_a,
         p_chg = p_chg_cell * n_cells
         if p_dis - p_aux <= 0.0 or soc <= p[L.E_SOCMIN]:
             depleted = True
-            break
+            if p[L.C_RECHARGE] < 0.5:
+                break
+            # a virtual charge stop: back to the departure SoC, counted, and drive on
+            e[L.O_RECH] += 1.0
+            soc = p[L.E_SOC0]
+            continue
         # ------------------------------------------------------------- resistive forces
         f_aero, f_roll, f_grade, crr, cd = _resistance(p, v, alpha, rho, wind, wfrom, heading,
                                                        tire)

@@ -12,11 +12,11 @@ COMMON = (
     "crr0", "crrh", "lam", "sh0", "shh", "alpv", "tau0", "tauh", "dtau", "kt", "nt", "gamt",
     "taref", "tire0",
     "amax", "afade", "bcomf", "bmax", "kp", "ki", "preview", "dt", "tmax", "trace_mode",
-    "launch_test", "v0",
+    "launch_test", "v0", "recharge",
 )
 (C_MASS, C_MEQ, C_G, C_AREA, C_CD0, C_YK1, C_YK2, C_YCAP, C_RW, C_MU, C_CRR0, C_CRRH, C_LAM,
  C_SH0, C_SHH, C_ALPV, C_TAU0, C_TAUH, C_DTAU, C_KT, C_NT, C_GAMT, C_TAREF, C_TIRE0, C_AMAX,
- C_AFADE, C_BCOMF, C_BMAX, C_KP, C_KI, C_PREV, C_DT, C_TMAX, C_TRACE, C_LAUNCH, C_V0) = range(len(COMMON))
+ C_AFADE, C_BCOMF, C_BMAX, C_KP, C_KI, C_PREV, C_DT, C_TMAX, C_TRACE, C_LAUNCH, C_V0, C_RECHARGE) = range(len(COMMON))
 NC = len(COMMON)
 
 # ---- electric scalars (after the common block)
@@ -55,12 +55,12 @@ OUTPUTS = (
     "e_machine_loss", "e_driveline_loss", "e_traction", "e_regen_wheel", "e_friction", "e_aero",
     "e_roll", "e_grade", "e_inertial", "soc_end", "soc_min", "t_cell_max", "t_cell_end",
     "depleted", "e_potential", "e_shortfall", "fuel_kg", "e_clutch", "n_shifts", "v_max",
-    "tire_end", "stuck", "dwell_s", "e_engine_brake",
+    "tire_end", "stuck", "dwell_s", "e_engine_brake", "recharges",
 )
 (O_DIST, O_TIME, O_DONE, O_MISS, O_ESRC, O_EOUT, O_EIN, O_ESTLOSS, O_EAUX, O_EHVAC, O_EHEAT,
  O_ECHILL, O_EAB, O_EREST, O_EMACH, O_EDRV, O_ETRAC, O_EREGW, O_EFRIC, O_EAERO, O_EROLL, O_EGRADE,
  O_EINER, O_SOCEND, O_SOCMIN, O_TCMAX, O_TCEND, O_DEPL, O_EPOT, O_ESHORT, O_FUEL, O_ECLUTCH,
- O_NSHIFT, O_VMAX, O_TIREEND, O_STUCK, O_DWELL, O_EENGBRK) = range(len(OUTPUTS))
+ O_NSHIFT, O_VMAX, O_TIREEND, O_STUCK, O_DWELL, O_EENGBRK, O_RECH) = range(len(OUTPUTS))
 NO = len(OUTPUTS)
 
 # ---- per-step record channels

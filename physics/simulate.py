@@ -155,6 +155,9 @@ class Settings:
     time_limit_factor: float = 3.0
     em_limit: str = "peak"  # "peak" or "continuous" motor limits (performance tests)
     launch_test: bool = False  # full pedal, no driver comfort limits
+    # electric: when the pack runs empty, recharge it to the departure SoC (a virtual charge
+    # stop without dwell, counted in TripResult.recharges) and drive on, instead of ending
+    recharge_when_empty: bool = False
 
     def __post_init__(self) -> None:
         check_range("time step", self.dt_s, 0.005, 5.0, "s")
@@ -191,6 +194,7 @@ class TripResult:
     min_soc: float | None = None
     max_cell_temp_c: float | None = None
     battery_depleted: bool | None = None
+    recharges: int | None = None
     fuel_kg: float | None = None
     fuel_l: float | None = None
     l_per_100km: float | None = None
@@ -259,6 +263,7 @@ def _common_row(veh: Vehicle, route: Route, cycle: DriveCycle | None, wx: dict,
     row[L.C_DT] = st.dt_s
     row[L.C_TRACE] = 1.0 if cycle is not None else 0.0
     row[L.C_LAUNCH] = 1.0 if st.launch_test else 0.0
+    row[L.C_RECHARGE] = 1.0 if st.recharge_when_empty else 0.0
     if cycle is not None:
         row[L.C_TMAX] = float(cycle.time_s[-1]) + st.dt_s
         row[L.C_V0] = float(cycle.speed_mps[0])  # a cycle may start at speed
@@ -555,6 +560,7 @@ def _result(veh: Vehicle, route: Route, o: np.ndarray, rec: np.ndarray | None, w
         res.min_soc = o[L.O_SOCMIN]
         res.max_cell_temp_c = o[L.O_TCMAX] - 273.15
         res.battery_depleted = bool(o[L.O_DEPL] > 0.5)
+        res.recharges = int(o[L.O_RECH])
     else:
         eng = veh.truck.engine  # type: ignore[union-attr]
         res.fuel_kg = o[L.O_FUEL]

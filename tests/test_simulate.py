@@ -299,3 +299,17 @@ def test_simulate_every_output_is_in_the_glossary():
         assert not missing, missing
     assert all(ch in GLOSSARY for ch in layout.RECORD)
     assert all(v.unit and v.meaning for v in GLOSSARY.values())
+
+
+def test_simulate_recharge_when_empty_drives_on_and_counts():
+    veh = make_vehicle("electric", payload_kg=10_000, soc0=0.3, battery_kwh=300)
+    route = flat_route(150_000, 25.0)
+    res = simulate(veh, route, Weather(), Settings(recharge_when_empty=True))
+    assert res.completed and res.battery_depleted and res.recharges >= 1
+    assert res.closure_error < 5e-3
+    # the energy the trip needs does not depend on whether the pack could supply it
+    big = simulate(make_vehicle("electric", payload_kg=10_000 - (make_vehicle(
+        "electric", battery_kwh=600).empty_mass_kg - veh.empty_mass_kg), soc0=0.95,
+        battery_kwh=600), route, Weather())
+    assert big.completed and not big.battery_depleted
+    assert res.battery_net_kwh == pytest.approx(big.battery_net_kwh, rel=0.03)
