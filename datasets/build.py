@@ -32,7 +32,16 @@ from dray.physics.errors import DrayError
 
 from .design import Spec, design_table
 from .ports import load_port
-from .routes import RouteSpec, geojson_text, major_places, route_distance_km, route_geojson, to_route
+from .routes import (
+    RouteSpec,
+    geojson_text,
+    major_places,
+    normalize_geojson,
+    reverse_geojson,
+    route_distance_km,
+    route_geojson,
+    to_route,
+)
 from .summary import route_summary, weather_summary
 from .weather import trip_day
 
@@ -56,15 +65,35 @@ class PartitionTask:
 _ROUTE_CACHE: dict[tuple, tuple] = {}
 
 
-def _route(port_name: str, index: int, seed: int, lo: float, hi: float, direction: str):
-    key = (port_name, index, seed, lo, hi, direction)
+def design_route_geojson(spec: Spec, port_name: str, index: int, direction: str):
+    """(RouteSpec, GeoJSON) of route ``index`` of a port in a design: generated, or the
+    user's file from ``[routes] folder`` (checked against its recorded sha256)."""
+    port = load_port(port_name)
+    if spec.route_files:
+        entry = spec.route_files[port_name][index]
+        f = Path(entry["file"])
+        try:
+            data = f.read_bytes()
+        except OSError:
+            raise BuildError(f"route file {f} of the design is missing") from None
+        if hashlib.sha256(data).hexdigest() != entry["sha256"]:
+            raise BuildError(f"route file {f} changed since the design was made")
+        obj = normalize_geojson(json.loads(data), f.stem)
+        rs = RouteSpec(port_name, index, spec.seed, to_route(obj).length_m / 1000.0)
+        return port, rs, (obj if direction == "outbound" else reverse_geojson(obj))
+    lo, hi = spec.distance_km
+    rs = RouteSpec(port_name, index, spec.seed,
+                   route_distance_km(port_name, index, spec.seed, lo, hi))
+    return port, rs, route_geojson(port, rs, direction)
+
+
+def _route(spec: Spec, port_name: str, index: int, direction: str):
+    key = (spec.digest, port_name, index, direction)
     hit = _ROUTE_CACHE.get(key)
     if hit is None:
-        port = load_port(port_name)
-        spec = RouteSpec(port_name, index, seed, route_distance_km(port_name, index, seed, lo, hi))
-        obj = route_geojson(port, spec, direction)
+        port, rspec, obj = design_route_geojson(spec, port_name, index, direction)
         r = to_route(obj)
-        hit = (port, spec, r, major_places(r), route_summary(r))
+        hit = (port, rspec, r, major_places(r), route_summary(r))
         if len(_ROUTE_CACHE) > 512:
             _ROUTE_CACHE.clear()
         _ROUTE_CACHE[key] = hit
@@ -82,11 +111,9 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
 
     spec = _validate(task.spec_source, "manifest")
     runs = design_table(spec).iloc[task.start:task.stop]
-    lo, hi = spec.distance_km
     scen, rows = [], []
     for r in runs.itertuples(index=False):
-        port, rspec, route, places, rsum = _route(r.port, int(r.route), spec.seed, lo, hi,
-                                                  r.direction)
+        port, rspec, route, places, rsum = _route(spec, r.port, int(r.route), r.direction)
         day = trip_day(port, route, r.direction, int(r.month), r.day_type, spec.seed,
                        int(r.route), places)
         truck = r.truck
@@ -265,21 +292,15 @@ def _prepare_out(out: Path, spec: Spec, resume: bool) -> dict[int, dict]:
 
 
 def _write_routes(out: Path, spec: Spec) -> None:
-    lo, hi = spec.distance_km
-    ports = spec.factors["port"]["levels"]
-    routes = spec.factors["route"]["levels"]
-    dirs = spec.factors["direction"]["levels"]
-    for port_name in sorted(set(ports)):
-        port = load_port(port_name)
+    for port_name in sorted(set(spec.factors["port"]["levels"])):
         folder = out / "routes" / port_name
         folder.mkdir(parents=True, exist_ok=True)
-        for k in sorted(set(routes)):
-            rs = RouteSpec(port_name, int(k), spec.seed,
-                           route_distance_km(port_name, int(k), spec.seed, lo, hi))
-            for d in sorted(set(dirs)):
+        for k in sorted(set(spec.factors["route"]["levels"])):
+            for d in sorted(set(spec.factors["direction"]["levels"])):
+                _port, rs, obj = design_route_geojson(spec, port_name, int(k), d)
                 f = folder / f"{rs.route_id}_{d}.geojson"
                 if not f.exists():
-                    _atomic_bytes(f, geojson_text(route_geojson(port, rs, d)).encode())
+                    _atomic_bytes(f, geojson_text(obj).encode())
 
 
 def _worker_init() -> None:  # pragma: no cover - runs in pool processes

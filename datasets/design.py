@@ -62,6 +62,7 @@ class Spec:
     distance_km: tuple[float, float]
     factors: dict[str, dict]
     source: dict
+    route_files: dict | None = None
 
     @property
     def digest(self) -> str:
@@ -130,8 +131,9 @@ def _validate(raw: dict, where: str) -> Spec:
         if k not in ("name", "n", "seed", "partition_size"):
             raise SpecError(f"spec {where}: unknown key design.{k}")
     for k in r:
-        if k not in ("per_port", "distance_km"):
-            raise SpecError(f"spec {where}: unknown key routes.{k}")
+        if k not in ("per_port", "distance_km", "folder", "files"):
+            raise SpecError(f"spec {where}: unknown key routes.{k}"
+                            f"{did_you_mean(k, ['per_port', 'distance_km', 'folder'])}")
     n = d.get("n")
     if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
         raise SpecError(f"spec {where}: n = {n!r} must be a whole number > 0")
@@ -150,6 +152,12 @@ def _validate(raw: dict, where: str) -> Spec:
             or not 2.0 <= dist[0] <= dist[1] <= 600.0):
         raise SpecError(f"spec {where}: routes.distance_km = {dist!r} must be [lo, hi] with "
                         "2 <= lo <= hi <= 600")
+    files = None
+    if "files" in r:  # resolved before (a manifest's or a worker's copy of the spec)
+        files = r["files"]
+        per_port = min(len(v) for v in files.values())
+    elif "folder" in r:
+        files, per_port = _route_files(r["folder"], raw, where)
     factors = raw.get("factors", {})
     out: dict[str, dict] = {}
     for k, v in factors.items():
@@ -195,11 +203,28 @@ def _validate(raw: dict, where: str) -> Spec:
         raise SpecError(f"spec {where}: factor payload_kg (or gross_mass_kg) is missing")
     src = {"design": {"name": d.get("name", "custom"), "n": n, "seed": seed,
                       "partition_size": psize},
-           "routes": {"per_port": per_port, "distance_km": [float(dist[0]), float(dist[1])]},
+           "routes": {"per_port": per_port, "distance_km": [float(dist[0]), float(dist[1])],
+                      **({"folder": str(r.get("folder", "")), "files": files} if files else {})},
            "factors": out}
     return Spec(name=str(d.get("name", "custom")), n=n, seed=seed, partition_size=psize,
                 routes_per_port=per_port, distance_km=(float(dist[0]), float(dist[1])),
-                factors=out, source=src)
+                factors=out, source=src, route_files=files)
+
+
+def _route_files(folder: Any, raw: dict, where: str) -> tuple[dict, int]:
+    """User routes: ``folder/<port>/*.geojson``, sorted; route index k is the k-th file."""
+    base = Path(str(folder)).expanduser()
+    if not base.is_dir():
+        raise SpecError(f"spec {where}: routes.folder {base} is not a folder")
+    ports = raw.get("factors", {}).get("port", {}).get("levels", list(PORTS))
+    files = {}
+    for port in ports:
+        found = sorted((base / str(port)).glob("*.geojson"))
+        if not found:
+            raise SpecError(f"spec {where}: routes.folder has no {port}/*.geojson files")
+        files[port] = [{"file": str(f.resolve()),
+                        "sha256": hashlib.sha256(f.read_bytes()).hexdigest()} for f in found]
+    return files, min(len(v) for v in files.values())
 
 
 def _stratified(levels: list, n: int, rng: np.random.Generator) -> list:

@@ -173,6 +173,44 @@ def reverse_geojson(obj: dict) -> dict:
             "properties": props, "features": rev + [dict(p) for p in points]}
 
 
+def normalize_geojson(obj: dict, name: str) -> dict:
+    """A user's GeoJSON route as a FeatureCollection of LineString and Point features
+    (so it can be reversed for the inbound direction); properties are kept."""
+    from dray.physics.errors import RouteError
+
+    feats: list[dict] = []
+
+    def add(geom: dict, props: dict) -> None:
+        t = geom.get("type") if isinstance(geom, dict) else None
+        if t == "LineString":
+            feats.append({"type": "Feature", "properties": dict(props), "geometry": geom})
+        elif t == "MultiLineString":
+            for part in geom.get("coordinates") or []:
+                feats.append({"type": "Feature", "properties": dict(props),
+                              "geometry": {"type": "LineString", "coordinates": part}})
+        elif t == "Point":
+            feats.append({"type": "Feature", "properties": dict(props), "geometry": geom})
+        else:
+            raise RouteError(f"route '{name}': geometry {t!r} cannot be used in a design "
+                             "(LineString, MultiLineString or Point features)")
+
+    t = obj.get("type") if isinstance(obj, dict) else None
+    if t == "FeatureCollection":
+        for f in obj.get("features") or []:
+            add(f.get("geometry"), f.get("properties") or {})
+    elif t == "Feature":
+        add(obj.get("geometry"), obj.get("properties") or {})
+    elif t in ("LineString", "MultiLineString"):
+        add(obj, {})
+    else:
+        raise RouteError(f"route '{name}': expected GeoJSON LineString/MultiLineString/Feature/"
+                         f"FeatureCollection, got {t!r}")
+    return {"type": "FeatureCollection", "name": f"{name}_outbound",
+            "properties": {**(obj.get("properties") or {}), "synthetic": False,
+                           "direction": "outbound", "source_file": name},
+            "features": feats}
+
+
 def route_geojson(port: Port, spec: RouteSpec, direction: str) -> dict:
     out = generate_geojson(port, spec)
     return out if direction == "outbound" else reverse_geojson(out)

@@ -16,7 +16,8 @@ COMMON = (
 )
 (C_MASS, C_MEQ, C_G, C_AREA, C_CD0, C_YK1, C_YK2, C_YCAP, C_RW, C_MU, C_CRR0, C_CRRH, C_LAM,
  C_SH0, C_SHH, C_ALPV, C_TAU0, C_TAUH, C_DTAU, C_KT, C_NT, C_GAMT, C_TAREF, C_TIRE0, C_AMAX,
- C_AFADE, C_BCOMF, C_BMAX, C_KP, C_KI, C_PREV, C_DT, C_TMAX, C_TRACE, C_LAUNCH, C_V0, C_RECHARGE) = range(len(COMMON))
+ C_AFADE, C_BCOMF, C_BMAX, C_KP, C_KI, C_PREV, C_DT, C_TMAX, C_TRACE, C_LAUNCH, C_V0,
+ C_RECHARGE) = range(len(COMMON))
 NC = len(COMMON)
 
 # ---- electric scalars (after the common block)

@@ -376,3 +376,35 @@ def test_datasets_cli_bad_spec_and_out(tmp_path):
     p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"), "--n", "0")
     assert p.returncode == 2 and "n = 0 must be a whole number > 0" in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_datasets_user_routes_replace_the_generated_ones(tmp_path):
+    from .conftest import EXAMPLES
+
+    for port, name in (("savannah", "savannah_port_to_i16_warehouse"),
+                       ("seattle_tacoma", "tacoma_port_to_plateau_dc")):
+        (tmp_path / "routes" / port).mkdir(parents=True)
+        (tmp_path / "routes" / port / f"{name}.geojson").write_text(
+            (EXAMPLES / f"{name}.geojson").read_text())
+    text = Path(SMALL).read_text()
+    text = text.replace('port = { levels = ["savannah", "houston", "seattle_tacoma"] }',
+                        'port = { levels = ["savannah", "seattle_tacoma"] }')
+    text = text.replace("per_port = 3\n", f'folder = "{tmp_path / "routes"}"\n')
+    f = tmp_path / "user.toml"
+    f.write_text(text)
+    spec = load_spec(str(f))
+    assert spec.routes_per_port == 1
+    man = build_dataset(spec, tmp_path / "ds")
+    df = read_dataset(tmp_path / "ds")
+    assert man["complete"] and set(df.port) == {"savannah", "seattle_tacoma"}
+    sav = df[df.port == "savannah"]
+    assert sav.route_distance_km.round(1).unique().tolist() == [45.0]
+    stored = read_geojson(tmp_path / "ds" / sav.route_file.iloc[0])
+    assert stored.length_m == pytest.approx(45_000, rel=0.01)
+    # a changed route file is noticed on resume
+    (tmp_path / "routes" / "savannah" / "savannah_port_to_i16_warehouse.geojson").write_text("{}")
+    from dray.datasets import build as B
+
+    B._ROUTE_CACHE.clear()  # a new process would read the file again
+    with pytest.raises(BuildError, match="changed since the design was made"):
+        B.simulate_partition(B.PartitionTask(man["spec"], 0, 0, 10))
