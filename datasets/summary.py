@@ -30,6 +30,12 @@ def route_summary(route: Route) -> dict[str, float]:
     p95 = float(absg[order][np.searchsorted(cum, 0.95)]) if absg.size else 0.0
     drops = int(np.sum(np.diff(lim_kph) < -0.5))
     mean_lim = float(np.sum(lim_seg * ds) / length)
+    # specific kinetic energy the driver must shed per km: coming to rest at every stop and
+    # at the destination from the limit there, and every drop of the limit [J/kg per km]
+    v = route.speed_limit_mps
+    at_stops = v[np.clip(np.searchsorted(s, route.stop_distance_m) - 1, 0, v.size - 1)]
+    dv2 = np.diff(v**2)
+    ke = 0.5 * (float(np.sum(at_stops**2)) + v[-2] ** 2 + float(-np.sum(dv2[dv2 < 0])))
     return {
         "distance_km": km,
         "elevation_gain_m": float(np.sum(dz[dz > 0])),
@@ -50,6 +56,8 @@ def route_summary(route: Route) -> dict[str, float]:
         "min_limit_kph": float(lim_kph.min()),
         "share_highway": float(np.sum(ds[lim_seg >= HIGHWAY_KPH]) / length),
         "free_flow_time_s": float(np.sum(ds / route.speed_limit_mps[:-1])),
+        "kinetic_j_per_kg_per_km": ke / km,
+        "start_limit_kph": float(lim_kph[0]),
     }
 
 
@@ -64,6 +72,7 @@ def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict[str, floa
         "temp_mean_c": float(np.sum(w * t_c)),
         "temp_min_c": float(t_c.min()),
         "temp_max_c": float(t_c.max()),
+        "temp_start_c": float(t_c[0]),  # the pack and tyres start soaked to this
         "air_density_mean_kgm3": float(np.sum(w * grid["rho_kgm3"])),
         "wind_mps": float(np.sum(w * grid["wind_mps"])),
         "headwind_mean_mps": float(np.sum(w * head)),

@@ -18,5 +18,13 @@ from dray.physics import (  # noqa: E402
     simulate_batch,
 )
 
-__all__ = ["DrayError", "Settings", "Weather", "__version__", "make_vehicle", "read_cycle",
-           "read_geojson", "simulate", "simulate_batch"]
+
+def predict(route, **kwargs):
+    """Surrogate prediction of trip energy; see :func:`dray.surrogate.predict.predict`."""
+    from dray.surrogate.predict import predict as _predict
+
+    return _predict(route, **kwargs)
+
+
+__all__ = ["DrayError", "Settings", "Weather", "__version__", "make_vehicle", "predict",
+           "read_cycle", "read_geojson", "simulate", "simulate_batch"]

@@ -1,0 +1,122 @@
+"""``dray surrogate train | validate`` and ``dray predict``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from dray.physics.errors import DrayUsageError
+
+surrogate_app = typer.Typer(name="surrogate", add_completion=False, no_args_is_help=True,
+                            help="Surrogate models: train, validate.")
+
+
+def _log(msg: str) -> None:
+    print(f"dray: {msg}", file=sys.stderr)
+
+
+@surrogate_app.command("train")
+def train_cmd(
+    data: Annotated[Path | None, typer.Option(help="Training dataset folder (default: build or "
+                                                   "reuse the cached --spec dataset).")] = None,
+    spec: Annotated[str, typer.Option(help="Spec of the dataset to build when --data is not "
+                                           "given.")] = "default",
+    out: Annotated[Path, typer.Option(help="Model folder to write.")] = Path("models"),
+    seed: Annotated[int, typer.Option(help="Seed of splits and model initialisation.")] = 0,
+    holdout: Annotated[Path | None, typer.Option(help="Hold-out dataset folder (default: the "
+                                                      "cached holdout spec when --data is not "
+                                                      "given).")] = None,
+) -> None:
+    """Train GBM and MLP models for both trucks, validate, export ONNX + cards + report."""
+    from dray.surrogate.train import train
+
+    train(data=data, spec=spec, out=out, seed=seed, holdout=holdout, log=_log)
+    _log(f"wrote models, cards and report to {out}")
+
+
+@surrogate_app.command("validate")
+def validate_cmd(
+    model_dir: Annotated[Path, typer.Argument(help="Model folder.")],
+    data: Annotated[Path, typer.Option(help="Dataset folder to validate on.")],
+    report: Annotated[Path | None, typer.Option(help="Write parity plots and report.json "
+                                                     "here.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON object per model.")] = False,
+) -> None:
+    """Accuracy on a dataset the models never saw, against the constant and link-level baselines."""
+    from dray.surrogate.validate import validate
+
+    res = validate(model_dir, data, report_dir=report)
+    if report is not None:
+        (report / "report.json").write_text(json.dumps(res, indent=1) + "\n")
+    for r in res:
+        if as_json:
+            keys = ("model", "truck", "target", "n", "mape", "p95_ape", "rmse", "r2", "bias")
+            d = {k: r[k] for k in keys}
+            d["baselines"] = {b: {k: v[k] for k in keys[3:]} for b, v in r["baselines"].items()}
+            d["interval_coverage"] = r["interval_coverage"]
+            d["by"] = r["by"]
+            typer.echo(json.dumps(d))
+        else:
+            typer.echo(f"{r['model']:14s} n={r['n']:5d}  MAPE {r['mape']:5.2f} %  P95 "
+                       f"{r['p95_ape']:5.2f} %  R^2 {r['r2']:.4f}  bias {r['bias']:+.2f} %  | "
+                       f"constant MAPE {r['baselines']['constant']['mape']:5.1f} %, link-level "
+                       f"{r['baselines']['link_level']['mape']:5.1f} %")
+
+
+def predict_cmd(
+    route: Annotated[Path, typer.Argument(help="Route .geojson (several routes in a "
+                                               "FeatureCollection by a 'route' property), or a "
+                                               "folder of routes.")],
+    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
+    gross_mass_kg: Annotated[float | None, typer.Option(help="Gross mass [kg] instead of a "
+                                                             "payload.")] = None,
+    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric).")] = None,
+    soc0: Annotated[float | None, typer.Option(help="Initial SoC (electric).")] = None,
+    port: Annotated[str | None, typer.Option(help="Weather from this port's climatology: "
+                                                  "savannah, houston, seattle_tacoma.")] = None,
+    month: Annotated[int | None, typer.Option(help="Month 1..12 (with --port).")] = None,
+    day_type: Annotated[str | None, typer.Option(help="cold, nominal or hot (with --port).")] = None,
+    temp_c: Annotated[float | None, typer.Option(help="Ambient temperature [degC] (default "
+                                                      "25).")] = None,
+    wind_mps: Annotated[float, typer.Option(help="Wind speed [m/s].")] = 0.0,
+    wind_from_deg: Annotated[float, typer.Option(help="Wind from [deg].")] = 0.0,
+    model: Annotated[Path | None, typer.Option(help="Model folder (default: the shipped "
+                                                    "models).")] = None,
+    model_name: Annotated[str | None, typer.Option(help="Model in the folder (default: the "
+                                                        "folder's default for the truck).")] = None,
+    strict: Annotated[bool, typer.Option(help="Refuse inputs outside the training ranges.")] = False,
+    compare_physics: Annotated[bool, typer.Option(help="Also run the full simulator.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON line per route.")] = False,
+) -> None:
+    """Predict trip energy with the surrogate (milliseconds), with its interval."""
+    from dray.surrogate.predict import predict
+
+    if truck not in ("electric", "diesel"):
+        raise DrayUsageError(f"unknown truck '{truck}'; valid: electric, diesel")
+    if day_type is not None and day_type not in ("cold", "nominal", "hot"):
+        raise DrayUsageError(f"unknown day type '{day_type}'; valid: cold, nominal, hot")
+    rows = predict(route, truck=truck, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
+                   config=config, battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c, port=port,
+                   month=month, day_type=day_type, wind_mps=wind_mps,
+                   wind_from_deg=wind_from_deg, model=model, model_name=model_name,
+                   strict=strict, compare_physics=compare_physics)
+    for r in rows:
+        if as_json:
+            typer.echo(json.dumps(r))
+            continue
+        key = "energy_kwh" if truck == "electric" else "fuel_l"
+        u = r["unit"]
+        line = (f"{r['route']}: {r[key]:.1f} {u} ({r['per_100km']:.1f} {u}/100 km over "
+                f"{r['distance_km']:.1f} km), {r['interval_level'] * 100:.0f} % interval "
+                f"{r['interval_low']:.1f}..{r['interval_high']:.1f} {u}  [model {r['model']}]")
+        if compare_physics:
+            line += f"; physics {r['physics']:.1f} {u} ({r['difference_pct']:+.2f} %)"
+        typer.echo(line)
+        for w in r["warnings"]:
+            print(f"dray: warning: {w}", file=sys.stderr)

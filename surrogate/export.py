@@ -1,0 +1,178 @@
+"""ONNX export with the feature contract, model cards, and verified loading.
+
+A model directory holds, per model, ``<name>.onnx`` and ``<name>.card.json``
+and an index ``models.json`` naming the default model per truck.  The ONNX
+file carries its contract in ``metadata_props`` (feature names, order, units,
+training ranges, target, transform, interval, dataset and spec hashes,
+metrics, version); the card repeats it for people, with the sha256 of the
+ONNX file, which :func:`load_model` checks before it opens a session.
+Loading imports onnxruntime only (no torch, no lightgbm).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from dray.physics.errors import DrayError, DrayWarning
+
+SHIPPED = resources.files("dray.models")
+
+
+class ModelError(DrayError):
+    pass
+
+
+class OutOfRangeError(DrayError):
+    pass
+
+
+def _sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def save_model(onnx_model, card: dict, out: Path) -> Path:
+    """Embed the contract in the ONNX metadata, write ONNX + card (card has the sha256)."""
+
+    meta = {
+        "dray_model": card["name"], "truck": card["truck"], "family": card["family"],
+        "feature_names": json.dumps([f["name"] for f in card["features"]]),
+        "feature_units": json.dumps([f["unit"] for f in card["features"]]),
+        "feature_ranges": json.dumps([[f["train_min"], f["train_max"]] for f in card["features"]]),
+        "target": card["target"], "target_unit": card["target_unit"],
+        "target_transform": card["target_transform"],
+        "interval": json.dumps(card["interval"]), "dataset_hash": card["dataset"]["hash"],
+        "spec_hash": card["dataset"]["spec_digest"], "metrics": json.dumps(card["metrics"]),
+        "version": card["version"],
+    }
+    del onnx_model.metadata_props[:]
+    for k, v in meta.items():
+        p = onnx_model.metadata_props.add()
+        p.key, p.value = k, str(v)
+    onnx_model.producer_name = "dray"
+    data = onnx_model.SerializeToString()
+    out.mkdir(parents=True, exist_ok=True)
+    f = out / f"{card['name']}.onnx"
+    f.write_bytes(data)
+    card = dict(card, onnx_file=f.name, onnx_sha256=_sha256_bytes(data))
+    (out / f"{card['name']}.card.json").write_text(json.dumps(card, indent=1) + "\n")
+    return f
+
+
+@dataclass
+class Predictor:
+    """A loaded, verified surrogate model: features -> energy per 100 km, trip energy, interval."""
+
+    card: dict
+    session: object
+    path: Path
+
+    @property
+    def name(self) -> str:
+        return self.card["name"]
+
+    @property
+    def feature_names(self) -> list[str]:
+        return [f["name"] for f in self.card["features"]]
+
+    def check_ranges(self, X: pd.DataFrame) -> list[str]:
+        msgs = []
+        for f in self.card["features"]:
+            col = X[f["name"]].to_numpy(float)
+            lo, hi = f["train_min"], f["train_max"]
+            bad = (col < lo - 1e-9) | (col > hi + 1e-9) | ~np.isfinite(col)
+            if bad.any():
+                v = col[bad][0]
+                msgs.append(f"{f['name']} = {v:.4g} {f['unit']} is outside the training range "
+                            f"{lo:.4g}..{hi:.4g} {f['unit']}")
+        return msgs
+
+    def predict_per_100km(self, X: pd.DataFrame) -> np.ndarray:
+        Xa = np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
+        out = self.session.run(None, {"features": Xa})[0].reshape(-1)
+        return np.exp(out.astype(np.float64))
+
+    def predict(self, X: pd.DataFrame, strict: bool = False) -> pd.DataFrame:
+        warn = self.check_ranges(X)
+        if warn and strict:
+            raise OutOfRangeError(warn[0] + " (--strict refuses extrapolation)")
+        per = self.predict_per_100km(X)
+        trip = per * X["route_distance_km"].to_numpy(float) / 100.0
+        iv = self.card["interval"]
+        return pd.DataFrame({"per_100km": per, "energy": trip,
+                             "interval_low": trip * (1.0 + iv["rel_low"]),
+                             "interval_high": trip * (1.0 + iv["rel_high"]),
+                             "warnings": [warn] * len(per)})
+
+
+def model_dir(path: str | Path | None) -> Path:
+    if path is None:
+        return Path(str(SHIPPED))
+    p = Path(path)
+    if not p.is_dir():
+        raise ModelError(f"model folder not found: {p}")
+    return p
+
+
+def load_model(path: str | Path | None = None, truck: str = "electric",
+               name: str | None = None) -> Predictor:
+    """Load (and verify) the default model for ``truck``, or the model ``name``."""
+
+    d = model_dir(path)
+    index = d / "models.json"
+    if not index.is_file():
+        where = "the shipped models" if path is None else str(d)
+        raise ModelError(f"no surrogate models in {where} (no models.json); build them with "
+                         "'dray surrogate train'")
+    idx = json.loads(index.read_text())
+    if name is None:
+        name = idx.get("default", {}).get(truck)
+        if name is None:
+            raise ModelError(f"{d} has no model for truck '{truck}'; available: "
+                             f"{', '.join(sorted(idx.get('models', [])))}")
+    if name not in idx.get("models", []):
+        from dray.physics.errors import did_you_mean
+
+        raise ModelError(f"unknown model '{name}'{did_you_mean(name, idx.get('models', []))}; "
+                         f"available: {', '.join(idx.get('models', []))}")
+    return load_card(d / f"{name}.card.json", truck)
+
+
+def load_card(card_f: Path, truck: str | None = None) -> Predictor:
+    """Open the model of one card file, verifying the ONNX file's sha256."""
+    import onnxruntime as ort
+
+    d = card_f.parent
+    name = card_f.name.removesuffix(".card.json")
+    try:
+        card = json.loads(card_f.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ModelError(f"model card {card_f} is missing or unreadable: {exc}") from None
+    f = d / card["onnx_file"]
+    try:
+        data = f.read_bytes()
+    except OSError:
+        raise ModelError(f"model file {f} is missing") from None
+    if _sha256_bytes(data) != card["onnx_sha256"]:
+        raise ModelError(f"model file {f} does not match the sha256 in its card (tampered or "
+                         "corrupted); refusing to load it")
+    if truck is not None and card["truck"] != truck:
+        raise ModelError(f"model '{name}' is for the {card['truck']} truck, not {truck}")
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sess = ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
+    return Predictor(card=card, session=sess, path=f)
+
+
+def warn_all(msgs: list[str]) -> None:
+    for m in msgs:
+        warnings.warn(m, DrayWarning, stacklevel=3)

@@ -1,0 +1,171 @@
+"""The surrogate's feature contract: one function from (route, weather, truck, payload) to features.
+
+Training reads the same statistics from dataset rows (computed there by
+:func:`dray.datasets.summary.route_summary` / ``weather_summary`` from the
+route and weather alone, never from simulation results); prediction computes
+them from a user's route and conditions with the same functions, so the two
+paths cannot drift apart.  This module imports neither torch nor any training
+library.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class Feature:
+    name: str
+    unit: str
+    meaning: str
+    low: float  # physically valid range (the training range is recorded per model)
+    high: float
+
+
+_COMMON = [
+    Feature("route_distance_km", "km", "route length", 1.0, 1000.0),
+    Feature("elevation_gain_per_km", "m/km", "total climb divided by distance", 0.0, 100.0),
+    Feature("elevation_loss_per_km", "m/km", "total descent divided by distance", 0.0, 100.0),
+    Feature("net_elevation_per_km", "m/km", "(end - start elevation) / distance", -60.0, 60.0),
+    Feature("max_elevation_m", "m", "highest point of the route", -100.0, 4000.0),
+    Feature("mean_abs_grade_pct", "%", "distance-weighted mean absolute grade", 0.0, 15.0),
+    Feature("grade_p95_pct", "%", "95th percentile of absolute grade by distance", 0.0, 30.0),
+    Feature("share_uphill_gt2pct", "1", "share of distance climbing more than 2 %", 0.0, 1.0),
+    Feature("share_downhill_gt2pct", "1", "share of distance descending more than 2 %", 0.0, 1.0),
+    Feature("stops_per_km", "1/km", "stop points (signals, signs, gates) per km", 0.0, 10.0),
+    Feature("stop_dwell_s_per_km", "s/km", "total standstill time at stops per km", 0.0, 600.0),
+    Feature("limit_drops_per_km", "1/km", "decreases of the speed limit per km", 0.0, 10.0),
+    Feature("mean_limit_kph", "km/h", "distance-weighted mean speed limit", 5.0, 140.0),
+    Feature("sd_limit_kph", "km/h", "distance-weighted standard deviation of the limit", 0.0, 80.0),
+    Feature("min_limit_kph", "km/h", "lowest speed limit on the route", 1.0, 140.0),
+    Feature("share_highway", "1", "share of distance with a limit of 55 mph or more", 0.0, 1.0),
+    Feature("free_flow_speed_kph", "km/h", "distance / time at the speed limits", 5.0, 140.0),
+    Feature("temp_mean_c", "degC", "distance-weighted mean ambient temperature", -50.0, 60.0),
+    Feature("temp_min_c", "degC", "lowest ambient temperature along the route", -50.0, 60.0),
+    Feature("temp_max_c", "degC", "highest ambient temperature along the route", -50.0, 60.0),
+    Feature("temp_start_c", "degC", "ambient temperature at departure (the pack and tyres start "
+            "soaked to it; BTMS heating below 20 degC, cooling above 30 degC)", -50.0, 60.0),
+    Feature("air_density_mean_kgm3", "kg/m^3", "distance-weighted mean air density", 0.6, 1.6),
+    Feature("headwind_mean_mps", "m/s", "distance-weighted mean head-wind component", -40.0, 40.0),
+    Feature("wind_mps", "m/s", "distance-weighted mean wind speed", 0.0, 40.0),
+    Feature("gross_mass_kg", "kg", "gross vehicle mass", 5000.0, 40000.0),
+    # physics-informed indices (from the inputs alone): road-load energy scales per 100 km
+    Feature("aero_index_kwh_per_100km", "kWh/100 km",
+            "1/2 rho Cd0(config) A v^2 at the distance-weighted limit speed (head wind added)",
+            0.0, 1000.0),
+    Feature("rolling_index_kwh_per_100km", "kWh/100 km", "M g x 0.0055 (warm-tyre Crr)",
+            0.0, 1000.0),
+    Feature("climb_index_kwh_per_100km", "kWh/100 km", "M g x elevation gain per km",
+            0.0, 5000.0),
+    Feature("stop_index_kwh_per_100km", "kWh/100 km",
+            "M x kinetic energy per kg shed per km: braking to rest at each stop and the end "
+            "from the limit there, and at every limit drop", 0.0, 5000.0),
+    Feature("start_limit_kph", "km/h", "speed limit where the trip starts", 1.0, 140.0),
+    Feature("config_bobtail", "1", "1 for a bobtail tractor, else 0", 0.0, 1.0),
+    Feature("config_flatbed", "1", "1 for tractor + flatbed, else 0 (0/0: container)", 0.0, 1.0),
+]
+_ELECTRIC = [
+    Feature("battery_kwh", "kWh", "pack nominal energy", 100.0, 1200.0),
+    Feature("soc0", "1", "state of charge at departure", 0.0, 1.0),
+]
+FEATURES = {"electric": _COMMON + _ELECTRIC, "diesel": list(_COMMON)}
+TARGETS = {"electric": ("kwh_per_100km", "kWh/100 km", "battery_net_kwh", "kWh"),
+           "diesel": ("l_per_100km", "L/100 km", "fuel_l", "L")}
+MONOTONE_INCREASING = ("gross_mass_kg",)  # physics: more mass never less energy
+
+
+def _cd0() -> dict[str, float]:
+    from dray.physics import load_road_load
+
+    return {k: c.cd0 for k, c in load_road_load().configs.items()}
+
+
+def _area() -> float:
+    from dray.physics import load_road_load
+
+    return load_road_load().limits.frontal_area_m2
+
+
+def feature_names(truck: str) -> list[str]:
+    return [f.name for f in FEATURES[truck]]
+
+
+def glossary_markdown() -> str:
+    lines = ["| feature | unit | meaning | valid range |", "|---|---|---|---|"]
+    seen = set()
+    for truck in ("electric", "diesel"):
+        for f in FEATURES[truck]:
+            if f.name not in seen:
+                seen.add(f.name)
+                lines.append(f"| {f.name} | {f.unit} | {f.meaning} | {f.low:g}..{f.high:g} |")
+    return "\n".join(lines) + "\n"
+
+
+def from_stats(stats: pd.DataFrame | dict, truck: str) -> pd.DataFrame:
+    """Features from route/weather statistics and vehicle columns (dataset rows or one trip)."""
+    d = pd.DataFrame([stats]) if isinstance(stats, dict) else stats
+    km = d["route_distance_km"].astype(float)
+    out = pd.DataFrame({
+        "route_distance_km": km,
+        "elevation_gain_per_km": d["elevation_gain_m"] / km,
+        "elevation_loss_per_km": d["elevation_loss_m"] / km,
+        "net_elevation_per_km": d["net_elevation_m"] / km,
+        "max_elevation_m": d["max_elevation_m"],
+        "mean_abs_grade_pct": d["mean_abs_grade_pct"],
+        "grade_p95_pct": d["grade_p95_pct"],
+        "share_uphill_gt2pct": d["share_uphill_gt2pct"],
+        "share_downhill_gt2pct": d["share_downhill_gt2pct"],
+        "stops_per_km": d["stops_per_km"],
+        "stop_dwell_s_per_km": d["stop_dwell_s"] / km,
+        "limit_drops_per_km": d["limit_drops_per_km"],
+        "mean_limit_kph": d["mean_limit_kph"],
+        "sd_limit_kph": d["sd_limit_kph"],
+        "min_limit_kph": d["min_limit_kph"],
+        "share_highway": d["share_highway"],
+        "free_flow_speed_kph": km / (d["free_flow_time_s"] / 3600.0),
+        "temp_mean_c": d["temp_mean_c"],
+        "temp_min_c": d["temp_min_c"],
+        "temp_max_c": d["temp_max_c"],
+        "temp_start_c": d["temp_start_c"],
+        "air_density_mean_kgm3": d["air_density_mean_kgm3"],
+        "headwind_mean_mps": d["headwind_mean_mps"],
+        "wind_mps": d["wind_mps"],
+        "gross_mass_kg": d["gross_mass_kg"],
+        "config_bobtail": (d["config"] == "bobtail").astype(float),
+        "config_flatbed": (d["config"] == "flatbed").astype(float),
+    })
+    cd0 = d["config"].map(_cd0()).astype(float)
+    v = d["mean_limit_kph"] / 3.6
+    m = d["gross_mass_kg"].astype(float)
+    to_kwh100 = 1e5 / 3.6e6  # N (J/m) -> kWh/100 km
+    out["aero_index_kwh_per_100km"] = (0.5 * d["air_density_mean_kgm3"] * cd0 * _area()
+                                       * (v + d["headwind_mean_mps"]) ** 2 * to_kwh100)
+    out["rolling_index_kwh_per_100km"] = m * 9.80665 * 0.0055 * to_kwh100
+    out["climb_index_kwh_per_100km"] = m * 9.80665 * d["elevation_gain_m"] / km / 1000 * to_kwh100
+    out["stop_index_kwh_per_100km"] = m * d["kinetic_j_per_kg_per_km"] / 1000 * to_kwh100
+    out["start_limit_kph"] = d["start_limit_kph"]
+    if truck == "electric":
+        out["battery_kwh"] = d["battery_kwh"].astype(float)
+        out["soc0"] = d["soc0"].astype(float)
+    return out[feature_names(truck)].astype(np.float64).reset_index(drop=True)
+
+
+def trip_stats(route, weather, vehicle) -> dict:
+    """Route, weather and vehicle statistics of one trip (the columns a dataset row carries)."""
+    from dray.datasets.summary import route_summary, weather_summary
+
+    rs = route_summary(route)
+    stats = {("route_distance_km" if k == "distance_km" else k): v for k, v in rs.items()}
+    stats.update(weather_summary(route, weather.on_grid(route.elevation_m)))
+    stats.update({"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
+                  "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,
+                  "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan})
+    return stats
+
+
+def trip_features(route, weather, vehicle) -> pd.DataFrame:
+    """The feature row of one trip (same code path as training)."""
+    return from_stats(trip_stats(route, weather, vehicle), vehicle.powertrain)

@@ -1,0 +1,241 @@
+"""Surrogate regressors (scikit-learn style: ``fit`` returns self, learned attributes end in ``_``).
+
+Both families predict ``log`` of the energy per 100 km (electric kWh/100 km,
+diesel L/100 km); trip energy is that times the distance.  The log target
+makes the squared-error fit a relative-error fit, which is what trip-energy
+MAPE measures.
+
+* :class:`GBMRegressor`: LightGBM gradient-boosted trees with a monotone
+  constraint (energy never falls with gross mass).
+* :class:`MLPRegressor`: an ensemble of torch multilayer perceptrons on
+  standardised inputs, each early-stopped on a validation split; its ONNX
+  graph includes the standardisation and the ensemble mean.
+
+Training imports (lightgbm, torch) happen inside the methods, so importing
+this module is cheap and the predict path never needs it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .features import MONOTONE_INCREASING
+
+
+class GBMRegressor:
+    def __init__(self, n_estimators: int = 3000, learning_rate: float = 0.03,
+                 num_leaves: int = 31, min_child_samples: int = 10, subsample: float = 0.8,
+                 colsample_bytree: float = 0.8, reg_lambda: float = 1.0, seed: int = 0,
+                 early_stopping_rounds: int = 100):
+        self.n_estimators = n_estimators
+        self.learning_rate = learning_rate
+        self.num_leaves = num_leaves
+        self.min_child_samples = min_child_samples
+        self.subsample = subsample
+        self.colsample_bytree = colsample_bytree
+        self.reg_lambda = reg_lambda
+        self.seed = seed
+        self.early_stopping_rounds = early_stopping_rounds
+
+    def fit(self, X, y, X_val=None, y_val=None):
+        import lightgbm as lgb
+
+        names = list(X.columns)
+        mono = [1 if n in MONOTONE_INCREASING else 0 for n in names]
+        self.model_ = lgb.LGBMRegressor(
+            n_estimators=self.n_estimators, learning_rate=self.learning_rate,
+            num_leaves=self.num_leaves, min_child_samples=self.min_child_samples,
+            subsample=self.subsample, subsample_freq=1, colsample_bytree=self.colsample_bytree,
+            reg_lambda=self.reg_lambda, monotone_constraints=mono,
+            monotone_constraints_method="advanced", random_state=self.seed, n_jobs=2,
+            deterministic=True, force_row_wise=True, verbose=-1)
+        kw = {}
+        if X_val is not None:
+            import inspect
+
+            xv, yv = np.asarray(X_val, np.float32), np.log(np.asarray(y_val, float))
+            if "eval_X" in inspect.signature(lgb.LGBMRegressor.fit).parameters:
+                kw = {"eval_X": (xv,), "eval_y": (yv,)}
+            else:  # lightgbm < 4.7
+                kw = {"eval_set": [(xv, yv)]}
+            kw["callbacks"] = [lgb.early_stopping(self.early_stopping_rounds, verbose=False)]
+        self.model_.fit(np.asarray(X, np.float32), np.log(np.asarray(y, float)), **kw)
+        self.feature_names_ = names
+        self.n_features_in_ = len(names)
+        self.best_iteration_ = int(self.model_.best_iteration_ or self.n_estimators)
+        return self
+
+    def predict_log(self, X) -> np.ndarray:
+        return self.model_.predict(np.asarray(X, np.float32),
+                                   num_iteration=self.best_iteration_)
+
+    def predict(self, X) -> np.ndarray:
+        return np.exp(self.predict_log(X))
+
+    def to_onnx(self):
+        """ONNX model (input ``features`` float32 [N, F], output ``variable`` = log target)."""
+        import onnxmltools
+        from onnxmltools.convert.common.data_types import FloatTensorType
+
+        booster = self.model_.booster_
+        if self.best_iteration_ < booster.current_iteration():
+            booster = self._trimmed_booster()
+        return onnxmltools.convert_lightgbm(
+            booster, initial_types=[("features", FloatTensorType([None, self.n_features_in_]))],
+            target_opset=15, zipmap=False)
+
+    def _trimmed_booster(self):
+        import lightgbm as lgb
+
+        text = self.model_.booster_.model_to_string(num_iteration=self.best_iteration_)
+        return lgb.Booster(model_str=text)
+
+
+class MLPRegressor:
+    def __init__(self, hidden: tuple[int, ...] = (128, 128, 64), lr: float = 2e-3,
+                 weight_decay: float = 1e-5, epochs: int = 600, batch_size: int = 256,
+                 patience: int = 60, seed: int = 0, n_members: int = 5):
+        self.n_members = n_members
+        self.hidden = hidden
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.patience = patience
+        self.seed = seed
+
+    def _net(self, n_in: int):
+        import torch
+
+        layers: list = []
+        prev = n_in
+        for h in self.hidden:
+            layers += [torch.nn.Linear(prev, h), torch.nn.SiLU()]
+            prev = h
+        layers.append(torch.nn.Linear(prev, 1))
+        return torch.nn.Sequential(*layers)
+
+    def fit(self, X, y, X_val=None, y_val=None):
+        """Train ``n_members`` networks from different seeds; the model is their mean (in log)."""
+        import torch
+
+        torch.set_num_threads(2)
+        members = []
+        for k in range(self.n_members):
+            self._fit_one(X, y, X_val, y_val, self.seed * 1000 + k)
+            members.append(self.net_)
+        self.members_ = members
+        self.net_ = _Mean(members)
+        return self
+
+    def _fit_one(self, X, y, X_val, y_val, seed):
+        import torch
+
+        torch.manual_seed(seed)
+        Xa = np.asarray(X, np.float64)
+        self.feature_names_ = list(getattr(X, "columns", range(Xa.shape[1])))
+        self.n_features_in_ = Xa.shape[1]
+        self.x_mean_ = Xa.mean(axis=0)
+        self.x_scale_ = np.where(Xa.std(axis=0) > 1e-12, Xa.std(axis=0), 1.0)
+        ly = np.log(np.asarray(y, float))
+        self.y_mean_, self.y_scale_ = float(ly.mean()), float(ly.std() or 1.0)
+
+        def prep(A, b):
+            xa = torch.tensor((np.asarray(A, np.float64) - self.x_mean_) / self.x_scale_,
+                              dtype=torch.float32)
+            yb = torch.tensor(((np.log(np.asarray(b, float)) - self.y_mean_) / self.y_scale_),
+                              dtype=torch.float32).reshape(-1, 1)
+            return xa, yb
+
+        xt, yt = prep(Xa, y)
+        xv, yv = prep(X_val, y_val) if X_val is not None else (xt, yt)
+        net = self._net(self.n_features_in_)
+        opt = torch.optim.AdamW(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=self.epochs)
+        gen = torch.Generator().manual_seed(seed)
+        best, best_state, bad = np.inf, None, 0
+        for _epoch in range(self.epochs):
+            net.train()
+            perm = torch.randperm(xt.shape[0], generator=gen)
+            for i in range(0, xt.shape[0], self.batch_size):
+                idx = perm[i:i + self.batch_size]
+                opt.zero_grad()
+                loss = torch.nn.functional.mse_loss(net(xt[idx]), yt[idx])
+                loss.backward()
+                opt.step()
+            sched.step()
+            net.eval()
+            with torch.no_grad():
+                v = float(torch.nn.functional.mse_loss(net(xv), yv))
+            if v < best - 1e-7:
+                best, bad = v, 0
+                best_state = {k: t.clone() for k, t in net.state_dict().items()}
+            else:
+                bad += 1
+                if bad >= self.patience:
+                    break
+        net.load_state_dict(best_state)
+        self.net_ = net.eval()
+        self.epochs_run_ = _epoch + 1
+
+    def predict_log(self, X) -> np.ndarray:
+        import torch
+
+        x = torch.tensor((np.asarray(X, np.float64) - self.x_mean_) / self.x_scale_,
+                         dtype=torch.float32)
+        with torch.no_grad():
+            out = self.net_(x).numpy().ravel()
+        return out * self.y_scale_ + self.y_mean_
+
+    def predict(self, X) -> np.ndarray:
+        return np.exp(self.predict_log(X))
+
+    def to_onnx(self):
+        """ONNX graph with the input standardisation and output scaling built in."""
+        import io
+
+        import onnx
+        import torch
+
+        mean = torch.tensor(self.x_mean_, dtype=torch.float32)
+        scale = torch.tensor(self.x_scale_, dtype=torch.float32)
+        net, ym, ys = self.net_, self.y_mean_, self.y_scale_
+
+        class Wrapped(torch.nn.Module):
+            def __init__(self):
+                super().__init__()
+                self.net = net
+                self.register_buffer("mean", mean)
+                self.register_buffer("scale", scale)
+
+            def forward(self, x):
+                return self.net((x - self.mean) / self.scale) * ys + ym
+
+        buf = io.BytesIO()
+        import warnings
+
+        with warnings.catch_warnings():  # the TorchScript exporter is what works for MLPs here
+            warnings.simplefilter("ignore", DeprecationWarning)
+            self._export(torch, Wrapped, buf)
+        return onnx.load_from_string(buf.getvalue())
+
+    def _export(self, torch, Wrapped, buf):
+        torch.onnx.export(Wrapped().eval(), torch.zeros(1, self.n_features_in_), buf,
+                          input_names=["features"], output_names=["variable"],
+                          dynamic_axes={"features": {0: "n"}, "variable": {0: "n"}},
+                          opset_version=17, dynamo=False)
+
+
+def _Mean(members):
+    """A torch module averaging the outputs of its member networks."""
+    import torch
+
+    class Mean(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.members = torch.nn.ModuleList(members)
+
+        def forward(self, x):
+            return torch.stack([m(x) for m in self.members], dim=0).mean(dim=0)
+
+    return Mean().eval()

@@ -1,0 +1,125 @@
+"""Predict trip energy with a shipped (or given) surrogate model: route + conditions -> energy.
+
+The predict path is features + onnxruntime: it imports neither torch nor
+lightgbm nor the training code.
+
+    import dray
+    out = dray.predict("examples/tacoma_port_to_plateau_dc.geojson", truck="electric",
+                       payload_kg=12_000, temp_c=5.0)
+    out[0]["energy_kwh"], out[0]["interval_low"], out[0]["interval_high"]
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+from dray.physics.errors import DrayError, DrayUsageError, DrayWarning
+
+from .export import load_model
+from .features import trip_features
+
+UNITS = {"electric": ("energy_kwh", "kWh"), "diesel": ("fuel_l", "L")}
+
+
+def _routes(path: Path):
+    """Routes of a file (one route, or several in a FeatureCollection grouped by the
+    ``route`` property) or of every .geojson/.json file in a folder."""
+    from dray.physics import parse_geojson, read_geojson
+
+    if path.is_dir():
+        files = sorted([*path.glob("*.geojson"), *path.glob("*.json")])
+        if not files:
+            raise DrayError(f"no .geojson files in {path}")
+        for f in files:
+            yield from _routes(f)
+        return
+    if not path.exists():
+        raise DrayError(f"route file not found: {path}")
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        yield read_geojson(path)  # the reader gives the precise error
+        return
+    if isinstance(obj, dict) and obj.get("type") == "FeatureCollection":
+        names = [(f.get("properties") or {}).get("route") for f in obj.get("features") or []
+                 if isinstance(f, dict)]
+        distinct = [n for n in dict.fromkeys(names) if n is not None]
+        if len(distinct) > 1:
+            for n in distinct:
+                sub = dict(obj, features=[f for f in obj["features"]
+                                          if (f.get("properties") or {}).get("route") == n])
+                yield parse_geojson(sub, name=str(n))
+            return
+    yield read_geojson(path)
+
+
+def _weather(route, temp_c, port, month, day_type, wind_mps, wind_from_deg, air_density,
+             pressure_pa):
+    from dray.physics import Weather
+
+    if port is not None:
+        if temp_c is not None:
+            raise DrayUsageError("give either --port/--month/--day-type or --temp-c, not both")
+        from dray.datasets.ports import load_port
+        from dray.datasets.routes import major_places
+        from dray.datasets.weather import trip_day
+
+        if month is None:
+            raise DrayUsageError("--port needs --month (1..12)")
+        p = load_port(port)
+        day = trip_day(p, route, "outbound", int(month), day_type or "nominal", 0, 0,
+                       major_places(route))
+        return day.weather
+    return Weather(temp_c=25.0 if temp_c is None else temp_c, wind_mps=wind_mps,
+                   wind_from_deg=wind_from_deg, air_density_kgm3=air_density,
+                   pressure_pa=pressure_pa)
+
+
+def predict(route, *, truck: str = "electric", payload_kg: float | None = None,
+            gross_mass_kg: float | None = None, config: str = "container",
+            battery_kwh: float | None = None, soc0: float | None = None,
+            temp_c: float | None = None, port: str | None = None, month: int | None = None,
+            day_type: str | None = None, wind_mps: float = 0.0, wind_from_deg: float = 0.0,
+            air_density: float | None = None, pressure_pa: float | None = None,
+            model: str | Path | None = None, model_name: str | None = None,
+            strict: bool = False, compare_physics: bool = False) -> list[dict]:
+    """Predict one or more trips; ``route`` is a path (file or folder) or a Route."""
+    from dray.physics import Route, make_vehicle
+
+    key, unit = UNITS[truck]
+    veh = make_vehicle(truck, config=config, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
+                       battery_kwh=battery_kwh, soc0=soc0)
+    with warnings.catch_warnings(record=True) as route_warnings:
+        warnings.simplefilter("always", DrayWarning)
+        routes = [route] if isinstance(route, Route) else list(_routes(Path(route)))
+    predictor = load_model(model, truck, model_name)
+    out = []
+    for r in routes:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", DrayWarning)
+            wx = _weather(r, temp_c, port, month, day_type, wind_mps, wind_from_deg,
+                          air_density, pressure_pa)
+            X = trip_features(r, wx, veh)
+        res = predictor.predict(X, strict=strict).iloc[0]
+        msgs = [str(w.message) for w in [*route_warnings, *caught]
+                if issubclass(w.category, DrayWarning)
+                and (len(routes) == 1 or f"'{r.name}'" in str(w.message))]
+        msgs += list(res["warnings"])
+        row = {"route": r.name, "truck": truck, key: float(res["energy"]),
+               "per_100km": float(res["per_100km"]), "unit": unit,
+               "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),
+               "interval_high": float(res["interval_high"]),
+               "interval_level": predictor.card["interval"]["level"],
+               "distance_km": float(X.route_distance_km.iloc[0]),
+               "gross_mass_kg": veh.gross_mass_kg, "model": predictor.name, "warnings": msgs}
+        if compare_physics:
+            from dray.physics import Settings, simulate
+
+            sim = simulate(veh, r, wx, Settings(recharge_when_empty=True))
+            phys = sim.battery_net_kwh if truck == "electric" else sim.fuel_l
+            row["physics"] = float(phys)
+            row["difference_pct"] = float((row[key] / phys - 1.0) * 100.0)
+        out.append(row)
+    return out

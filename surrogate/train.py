@@ -1,0 +1,262 @@
+"""``dray surrogate train``: datasets -> GBM + MLP per truck -> validation -> ONNX + cards + report.
+
+The training set is split by route (a test route, in both directions, never
+appears in training); a further route-grouped part of the training routes
+early-stops the models and calibrates the prediction interval (split
+conformal: empirical 5 % and 95 % quantiles of the relative error).  The
+models are then validated on the route-split test trips and on a separately
+built hold-out design (another seed: new routes, days and design points).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .features import FEATURES, TARGETS, feature_names, from_stats
+from .validate import Baselines, evaluate, parity_plots, truck_rows
+
+FAMILIES = ("gbm", "mlp")
+INTERVAL = (0.05, 0.95)
+
+
+def cache_root() -> Path:
+    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    return root / "dray" / "datasets"
+
+
+def cached_dataset(spec_name: str, seed: int | None = None,
+                   log: Callable[[str], None] = print, workers: int = 2) -> Path:
+    """Build (or reuse, or resume) the dataset of a spec in the cache; returns its folder."""
+    from dray.datasets.build import build_dataset, read_manifest
+    from dray.datasets.design import load_spec
+
+    spec = load_spec(spec_name, seed=seed)
+    out = cache_root() / f"{spec.name}-{spec.digest}"
+    if out.is_dir() and (out / "manifest.json").is_file():
+        if read_manifest(out).get("complete"):
+            log(f"using cached {spec.name} dataset {out}")
+            return out
+    log(f"building the {spec.name} dataset ({spec.n} trips) in {out}")
+    t0 = time.perf_counter()
+
+    def progress(done, total, session):
+        if done == total or done % (10 * spec.partition_size) == 0:
+            log(f"  {done}/{total} trips ({time.perf_counter() - t0:.0f} s)")
+
+    build_dataset(spec, out, workers=workers, resume=out.exists(), progress=progress)
+    return out
+
+
+def _split(rows: pd.DataFrame, seed: int):
+    from sklearn.model_selection import GroupShuffleSplit
+
+    groups = rows.port + "/" + rows.route_index.astype(str)
+    idx = np.arange(len(rows))
+    tr, te = next(GroupShuffleSplit(1, test_size=0.2, random_state=seed).split(idx, groups=groups))
+    g2 = groups.iloc[tr]
+    fit, cal = next(GroupShuffleSplit(1, test_size=0.15, random_state=seed + 1)
+                    .split(tr, groups=g2))
+    return tr[fit], tr[cal], te
+
+
+def _card(name, family, truck, X, rows_train, interval, metrics, manifest, baselines, seed,
+          spec_name) -> dict:
+    import dray
+
+    per, unit, trip, trip_unit = TARGETS[truck]
+    feats = []
+    for f in FEATURES[truck]:
+        col = X[f.name]
+        feats.append({"name": f.name, "unit": f.unit, "meaning": f.meaning,
+                      "train_min": float(col.min()), "train_max": float(col.max())})
+    return {
+        "name": name, "family": family, "truck": truck, "target": per, "target_unit": unit,
+        "target_transform": "log", "trip_target": trip, "trip_unit": trip_unit,
+        "features": feats, "interval": interval, "metrics": metrics,
+        "baselines": baselines.to_dict(),
+        "dataset": {"spec": manifest["spec"]["design"]["name"],
+                    "spec_digest": manifest["spec_digest"], "seed": manifest["seed"],
+                    "rows": int(len(rows_train)),
+                    "hash": _manifest_hash(manifest)},
+        "version": dray.__version__,
+        "rebuild": f"dray surrogate train --spec {spec_name} --seed {seed} --out models",
+        "libraries": _versions(family),
+    }
+
+
+def _manifest_hash(man: dict) -> str:
+    import hashlib
+
+    return hashlib.sha256("".join(p["sha256"] for p in man["partitions"]).encode()).hexdigest()[:16]
+
+
+def _versions(family: str) -> dict:
+    import onnx
+    import onnxruntime
+
+    v = {"onnx": onnx.__version__, "onnxruntime": onnxruntime.__version__}
+    if family == "gbm":
+        import lightgbm
+
+        v["lightgbm"] = lightgbm.__version__
+    else:
+        import torch
+
+        v["torch"] = torch.__version__
+    return v
+
+
+def train(data: str | Path | None = None, spec: str = "default", out: str | Path = "models",
+          seed: int = 0, holdout: str | Path | None = None,
+          log: Callable[[str], None] = print, families=FAMILIES, quick: bool = False) -> dict:
+    """Train, validate and export both families for both trucks; returns the report dict.
+
+    ``quick`` trains small models (fewer trees, epochs and ensemble members) for tests.
+    """
+    from dray.datasets.build import read_dataset, read_manifest
+
+    from .export import save_model
+    from .models import GBMRegressor, MLPRegressor
+
+    out = Path(out)
+    data_arg = data
+    data = Path(data) if data else cached_dataset(spec, log=log)
+    man = read_manifest(data)
+    if not man.get("complete"):
+        from dray.physics.errors import DrayError
+
+        raise DrayError(f"dataset {data} is incomplete; finish it with 'dray dataset build "
+                        "--resume'")
+    df = read_dataset(data)
+    ho_path = Path(holdout) if holdout else (cached_dataset("holdout", log=log)
+                                               if data_arg is None else None)
+    ho = read_dataset(ho_path) if ho_path else None
+    out.mkdir(parents=True, exist_ok=True)
+    report = {"dataset": str(data), "holdout": str(ho_path) if ho_path else None, "models": []}
+    index = {"models": [], "default": {}}
+    plots = {}
+    for truck in ("electric", "diesel"):
+        rows = truck_rows(df, truck)
+        if len(rows) < 50:
+            log(f"skipping {truck}: only {len(rows)} trips")
+            continue
+        per, unit, trip, trip_unit = TARGETS[truck]
+        X = from_stats(rows, truck)
+        y = rows[per].to_numpy(float)
+        fit, cal, test = _split(rows, seed)
+        base = Baselines().fit(rows.iloc[fit], truck)
+        best = None
+        for family in families:
+            t0 = time.perf_counter()
+            if family == "gbm":
+                est = (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
+                       else GBMRegressor(seed=seed))
+            else:
+                est = (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
+                       else MLPRegressor(seed=seed))
+            est.fit(X.iloc[fit], y[fit], X.iloc[cal], y[cal])
+            rel = y[cal] / est.predict(X.iloc[cal]) - 1.0
+            interval = {"level": INTERVAL[1] - INTERVAL[0],
+                        "rel_low": float(np.quantile(rel, INTERVAL[0])),
+                        "rel_high": float(np.quantile(rel, INTERVAL[1])),
+                        "method": "split conformal on route-grouped calibration trips"}
+            km = rows.route_distance_km.to_numpy(float)
+            te_rows = rows.iloc[test]
+            metrics = {"route_split": evaluate(te_rows, est.predict(X.iloc[test]) * km[test] / 100,
+                                               base.predict(te_rows), truck)}
+            if ho is not None:
+                hr = truck_rows(ho, truck)
+                hx = from_stats(hr, truck)
+                metrics["holdout"] = evaluate(hr, est.predict(hx) * hr.route_distance_km / 100,
+                                              base.predict(hr), truck)
+                plots[f"{truck}_{family}"] = (hr[trip].to_numpy(float),
+                                              (est.predict(hx) * hr.route_distance_km / 100)
+                                              .to_numpy(float), trip_unit)
+            name = f"{truck}_{family}"
+            card = _card(name, family, truck, X, rows.iloc[fit], interval,
+                         {k: {kk: vv for kk, vv in v.items() if kk != "by"}
+                          for k, v in metrics.items()}, man, base, seed, spec)
+            save_model(est.to_onnx(), card, out)
+            _check_onnx(out, truck, name, X.iloc[test], est)
+            index["models"].append(name)
+            score = metrics.get("holdout", metrics["route_split"])["mape"]
+            if best is None or score < best[0]:
+                best = (score, name)
+            m = metrics.get("holdout", metrics["route_split"])
+            log(f"{name}: {time.perf_counter() - t0:.0f} s, "
+                f"{'hold-out' if 'holdout' in metrics else 'route-split'} MAPE {m['mape']:.2f} %, "
+                f"P95 {m['p95_ape']:.2f} %, constant baseline {m['baselines']['constant']['mape']:.1f} %")
+            report["models"].append({"model": name, "family": family, "truck": truck,
+                                     "target": trip, "unit": trip_unit, "interval": interval,
+                                     "metrics": metrics})
+        index["default"][truck] = best[1]
+    (out / "models.json").write_text(json.dumps(index, indent=1) + "\n")
+    rep_dir = out / "report"
+    rep_dir.mkdir(exist_ok=True)
+    parity_plots(plots, rep_dir)
+    (rep_dir / "report.json").write_text(json.dumps(report, indent=1) + "\n")
+    (rep_dir / "report.md").write_text(report_markdown(report))
+    return report
+
+
+def _check_onnx(out: Path, truck: str, name: str, X: pd.DataFrame, est) -> None:
+    """onnxruntime must reproduce the in-Python model to float32 tolerance."""
+    from .export import load_card
+
+    m = load_card(out / f"{name}.card.json", truck)
+    a = m.predict_per_100km(X)
+    b = est.predict(X.astype(np.float32).astype(np.float64))
+    if not np.allclose(a, b, rtol=onnx_tolerance(est), atol=0.0):
+        from dray.physics.errors import DrayError
+
+        raise DrayError(f"{name}: ONNX predictions differ from the trained model by up to "
+                        f"{np.max(np.abs(a / b - 1)):.2e}")
+
+
+def onnx_tolerance(est) -> float:
+    """Float32 tolerance of the ONNX graph relative to the float64 Python model.
+
+    onnxruntime evaluates in float32: an MLP's error is a few ulp of its
+    output; a tree ensemble sums one float32 leaf value per tree, so its
+    rounding error grows with the number of trees (about 2 ulp each).
+    """
+    eps = float(np.finfo(np.float32).eps)
+    n_terms = getattr(est, "best_iteration_", 0) or 0
+    return max(1e-5, 2.0 * eps * max(n_terms, 1) * 4.0)  # log target ~ 4: error in exp(.)
+
+
+def report_markdown(report: dict) -> str:
+    lines = ["# dray surrogate report", "", f"training data: `{report['dataset']}`",
+             f"hold-out data: `{report['holdout']}`", ""]
+    for m in report["models"]:
+        lines.append(f"## {m['model']} ({m['family']}, {m['truck']}: trip {m['target']} "
+                     f"[{m['unit']}])")
+        lines.append("")
+        lines.append("| data | model / baseline | n | MAPE % | P95 % | RMSE | R^2 | bias % |")
+        lines.append("|---|---|---|---|---|---|---|---|")
+        for split, ev in m["metrics"].items():
+            rows = [(m["family"], ev)] + list(ev["baselines"].items())
+            for label, e in rows:
+                lines.append(f"| {split} | {label} | {e['n']} | {e['mape']:.2f} | "
+                             f"{e['p95_ape']:.2f} | {e['rmse']:.2f} | {e['r2']:.4f} | "
+                             f"{e['bias']:+.2f} |")
+        lines.append("")
+        for split, ev in m["metrics"].items():
+            for g, levels in ev.get("by", {}).items():
+                cells = ", ".join(f"{k} {v['mape']:.2f} %" for k, v in levels.items())
+                lines.append(f"- {split} MAPE by {g}: {cells}")
+        iv = m["interval"]
+        lines += ["", f"{iv['level'] * 100:.0f} % interval: prediction x "
+                      f"[{1 + iv['rel_low']:.3f}, {1 + iv['rel_high']:.3f}] ({iv['method']})",
+                  f"![parity]({m['model']}_parity.png)", ""]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["cached_dataset", "train", "feature_names"]

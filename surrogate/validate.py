@@ -1,0 +1,168 @@
+"""Validation: accuracy of surrogate models on simulations they never saw, against baselines.
+
+Metrics on trip energy (electric kWh, diesel L): MAPE and P95 of the absolute
+percentage error [%], RMSE [kWh or L], R^2, and bias (mean signed percentage
+error [%]); overall and by port, season, distance band.  Baselines:
+
+* **constant**: one energy-per-km figure fitted on the training trips (the
+  lumped kWh/km or L/km that TCO studies use today);
+* **link-level**: energy per km as a linear function of speed (limit and its
+  square), grade (mean |grade|, climb and descent per km), stops per km and
+  highway share, fitted on the training trips, the kind of
+  speed/grade/distance model route-energy tools use (no mass, no weather).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .features import TARGETS, from_stats
+
+LINK_FEATURES = ("mean_limit_kph", "mean_abs_grade_pct", "elevation_gain_per_km",
+                 "elevation_loss_per_km", "stops_per_km", "share_highway")
+
+
+def metrics(y_true, y_pred) -> dict[str, float]:
+    yt = np.asarray(y_true, float)
+    yp = np.asarray(y_pred, float)
+    ape = np.abs(yp / yt - 1.0) * 100.0
+    ss = float(np.sum((yt - yt.mean()) ** 2))
+    return {"n": int(yt.size), "mape": float(ape.mean()), "p95_ape": float(np.percentile(ape, 95)),
+            "rmse": float(np.sqrt(np.mean((yp - yt) ** 2))),
+            "r2": float(1.0 - np.sum((yp - yt) ** 2) / ss) if ss > 0 else float("nan"),
+            "bias": float(np.mean(yp / yt - 1.0) * 100.0)}
+
+
+class Baselines:
+    """The two baselines, fitted on training trips of one truck."""
+
+    def fit(self, rows: pd.DataFrame, truck: str):
+        per, _, trip, _ = TARGETS[truck]
+        self.per_km_ = float(rows[trip].sum() / rows.route_distance_km.sum())
+        X = self._link_X(rows, truck)
+        A = np.column_stack([np.ones(len(X)), X])
+        self.coef_, *_ = np.linalg.lstsq(A, rows[per].to_numpy(float), rcond=None)
+        self.truck_ = truck
+        return self
+
+    def _link_X(self, rows, truck):
+        f = from_stats(rows, truck)
+        X = f[list(LINK_FEATURES)].to_numpy(float)
+        return np.column_stack([X, f.mean_limit_kph.to_numpy() ** 2])
+
+    def predict(self, rows: pd.DataFrame) -> dict[str, np.ndarray]:
+        km = rows.route_distance_km.to_numpy(float)
+        A = np.column_stack([np.ones(len(rows)), self._link_X(rows, self.truck_)])
+        link = np.maximum(A @ self.coef_, 1e-3) * km / 100.0
+        return {"constant": self.per_km_ * km, "link_level": link}
+
+    def to_dict(self) -> dict:
+        return {"constant_per_km": self.per_km_, "link_level_coef": self.coef_.tolist(),
+                "link_level_features": [*LINK_FEATURES, "mean_limit_kph^2"]}
+
+
+def band(km: pd.Series) -> pd.Series:
+    from dray.datasets.report import distance_band
+
+    return distance_band(km)
+
+
+def evaluate(rows: pd.DataFrame, pred_trip: np.ndarray, baselines: dict[str, np.ndarray],
+             truck: str) -> dict:
+    """Overall and grouped metrics of a model and its baselines on ``rows``."""
+    trip = TARGETS[truck][2]
+    y = rows[trip].to_numpy(float)
+    out = {**metrics(y, pred_trip),
+           "baselines": {k: metrics(y, v) for k, v in baselines.items()}, "by": {}}
+    groups = {"port": rows.port, "season": rows.season,
+              "distance_band": band(rows.route_distance_km)}
+    for gname, g in groups.items():
+        out["by"][gname] = {}
+        for level in sorted(g.dropna().unique()):
+            m = (g == level).to_numpy()
+            if m.sum() >= 2:
+                out["by"][gname][str(level)] = metrics(y[m], pred_trip[m])
+    return out
+
+
+def truck_rows(df: pd.DataFrame, truck: str) -> pd.DataFrame:
+    d = df[(df.truck == truck) & df.completed & ~df.stuck]
+    return d.reset_index(drop=True)
+
+
+def parity_plots(results: dict[str, tuple[np.ndarray, np.ndarray, str]], out: Path) -> list[Path]:
+    """Parity and error-distribution plots per model: {name: (y_true, y_pred, unit)}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for name, (yt, yp, unit) in results.items():
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4.2))
+        ax[0].scatter(yt, yp, s=4, alpha=0.4)
+        hi = float(max(yt.max(), yp.max()))
+        ax[0].plot([0, hi], [0, hi], color="k", lw=0.8)
+        ax[0].set_xlabel(f"simulated [{unit}]")
+        ax[0].set_ylabel(f"surrogate [{unit}]")
+        ax[0].set_title(f"{name}: parity")
+        err = (yp / yt - 1.0) * 100.0
+        ax[1].hist(np.clip(err, -15, 15), bins=60)
+        ax[1].set_xlabel("error [%] (clipped at +-15)")
+        ax[1].set_ylabel("trips")
+        ax[1].set_title(f"MAPE {np.mean(np.abs(err)):.2f} %, P95 "
+                        f"{np.percentile(np.abs(err), 95):.2f} %")
+        fig.tight_layout()
+        f = out / f"{name}_parity.png"
+        fig.savefig(f, dpi=100)
+        plt.close(fig)
+        files.append(f)
+    return files
+
+
+def validate(model_dir: str | Path, data: str | Path, baselines_from: dict | None = None,
+             report_dir: Path | None = None) -> list[dict]:
+    """Validate every model in ``model_dir`` on the dataset ``data``.
+
+    Baselines are the ones fitted at training time (stored in the cards), so
+    they are judged on the same unseen trips as the models.
+    """
+    from dray.datasets.build import read_dataset
+
+    from .export import load_model
+
+    df = read_dataset(data)
+    d = Path(model_dir)
+    idx = json.loads((d / "models.json").read_text())
+    out, plots = [], {}
+    for name in idx["models"]:
+        card = json.loads((d / f"{name}.card.json").read_text())
+        truck = card["truck"]
+        rows = truck_rows(df, truck)
+        if rows.empty:
+            continue
+        model = load_model(d, truck, name)
+        X = from_stats(rows, truck)
+        pred = model.predict(X)
+        b = card["baselines"]
+        base = Baselines()
+        base.per_km_, base.coef_, base.truck_ = (b["constant_per_km"],
+                                                 np.asarray(b["link_level_coef"]), truck)
+        ev = evaluate(rows, pred.energy.to_numpy(), base.predict(rows), truck)
+        cover = np.mean((rows[TARGETS[truck][2]] >= pred.interval_low)
+                        & (rows[TARGETS[truck][2]] <= pred.interval_high))
+        ev.update({"model": name, "family": card["family"], "truck": truck,
+                   "target": TARGETS[truck][2], "unit": TARGETS[truck][3],
+                   "interval_coverage": float(cover),
+                   "out_of_range_rows": int(sum(bool(w) for w in pred.warnings))})
+        out.append(ev)
+        plots[name] = (rows[TARGETS[truck][2]].to_numpy(float), pred.energy.to_numpy(),
+                       TARGETS[truck][3])
+    if report_dir is not None:
+        report_dir.mkdir(parents=True, exist_ok=True)
+        parity_plots(plots, report_dir)
+    return out

@@ -1,0 +1,190 @@
+"""Surrogate models: features, training, ONNX contract, verified loading, predict."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dray.datasets.build import build_dataset, read_dataset
+from dray.datasets.design import load_spec
+from dray.physics import DrayWarning, Weather, make_vehicle, read_geojson
+from dray.surrogate.export import ModelError, OutOfRangeError, load_model
+from dray.surrogate.features import FEATURES, feature_names, from_stats, trip_features, trip_stats
+
+from .conftest import EXAMPLES, run_dray
+
+SPECS = Path(__file__).parent / "specs"
+TACOMA = EXAMPLES / "tacoma_port_to_plateau_dc.geojson"
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """Quick models trained on a small design, validated on another seed."""
+    from dray.surrogate.train import train
+
+    root = tmp_path_factory.mktemp("surrogate")
+    spec = load_spec(str(SPECS / "train.toml"))
+    build_dataset(spec, root / "data")
+    build_dataset(load_spec(str(SPECS / "train.toml"), seed=77, n=300), root / "holdout")
+    rep = train(root / "data", out=root / "models", holdout=root / "holdout", quick=True,
+                log=lambda m: None)
+    return root, rep
+
+
+def test_surrogate_features_same_for_rows_and_trips():
+    """The training path (dataset row statistics) and the predict path give the same vector."""
+    r = read_geojson(TACOMA)
+    veh = make_vehicle("electric", payload_kg=9000, battery_kwh=450, soc0=0.8)
+    wx = Weather(temp_c=7.0, wind_mps=3.0, wind_from_deg=200.0)
+    a = trip_features(r, wx, veh)
+    b = from_stats(trip_stats(r, wx, veh), "electric")
+    assert list(a.columns) == feature_names("electric")
+    assert np.allclose(a.to_numpy(), b.to_numpy())
+    assert np.isfinite(a.to_numpy()).all()
+    names = {f.name for f in FEATURES["electric"]}
+    assert {"gross_mass_kg", "route_distance_km", "temp_mean_c", "battery_kwh"} <= names
+    assert "battery_kwh" not in feature_names("diesel")
+
+
+def test_surrogate_train_exports_contract_and_cards(trained):
+    root, rep = trained
+    idx = json.loads((root / "models" / "models.json").read_text())
+    assert set(idx["models"]) == {"electric_gbm", "electric_mlp", "diesel_gbm", "diesel_mlp"}
+    assert set(idx["default"]) == {"electric", "diesel"}
+    import onnx
+
+    for name in idx["models"]:
+        card = json.loads((root / "models" / f"{name}.card.json").read_text())
+        m = onnx.load(str(root / "models" / f"{name}.onnx"))
+        meta = {p.key: p.value for p in m.metadata_props}
+        assert json.loads(meta["feature_names"]) == [f["name"] for f in card["features"]]
+        assert len(json.loads(meta["feature_units"])) == len(card["features"])
+        assert meta["target"] == card["target"] and meta["dataset_hash"] == card["dataset"]["hash"]
+        assert json.loads(meta["metrics"])["holdout"]["mape"] > 0
+        assert card["rebuild"].startswith("dray surrogate train")
+        assert len(card["onnx_sha256"]) == 64
+    assert (root / "models" / "report" / "report.md").is_file()
+    assert (root / "models" / "report" / "electric_mlp_parity.png").is_file()
+
+
+def test_surrogate_onnx_equals_python_model(trained, tmp_path):
+    """onnxruntime reproduces the in-Python model to float32 tolerance."""
+    from dray.surrogate.models import GBMRegressor, MLPRegressor
+    from dray.surrogate.train import onnx_tolerance
+    from dray.surrogate.validate import truck_rows
+
+    root, _ = trained
+    rows = truck_rows(read_dataset(root / "data"), "electric")
+    X = from_stats(rows, "electric")
+    y = rows.kwh_per_100km.to_numpy()
+    import onnxruntime as ort
+
+    for est in (GBMRegressor(n_estimators=200, learning_rate=0.1).fit(X, y),
+                MLPRegressor(epochs=30, n_members=2).fit(X, y)):
+        sess = ort.InferenceSession(est.to_onnx().SerializeToString(),
+                                    providers=["CPUExecutionProvider"])
+        onnx_log = sess.run(None, {"features": X.to_numpy(np.float32)})[0].ravel()
+        py = est.predict(X.astype(np.float32).astype(np.float64))
+        assert np.allclose(np.exp(onnx_log), py, rtol=onnx_tolerance(est), atol=0)
+
+
+def test_surrogate_beats_constant_baseline(trained):
+    _, rep = trained
+    for m in rep["models"]:
+        ho = m["metrics"]["holdout"]
+        assert ho["mape"] < ho["baselines"]["constant"]["mape"] / 2, m["model"]
+        assert ho["r2"] > 0.9
+
+
+def test_surrogate_gbm_is_monotone_in_mass(trained):
+    root, _ = trained
+    r = read_geojson(TACOMA)
+    m = load_model(root / "models", "diesel", "diesel_gbm")
+    preds = []
+    for p in np.linspace(2000, 18000, 9):
+        X = trip_features(r, Weather(temp_c=15), make_vehicle("diesel", payload_kg=p))
+        preds.append(m.predict_per_100km(X)[0])
+    assert all(b >= a for a, b in zip(preds, preds[1:], strict=False))
+
+
+def test_surrogate_tampered_model_is_refused(trained, tmp_path):
+    root, _ = trained
+    d = tmp_path / "m"
+    shutil.copytree(root / "models", d)
+    f = d / "electric_gbm.onnx"
+    data = bytearray(f.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    f.write_bytes(bytes(data))
+    with pytest.raises(ModelError, match="does not match the sha256 in its card"):
+        load_model(d, "electric", "electric_gbm")
+    p = run_dray("predict", str(TACOMA), "--model", str(d), "--model-name", "electric_gbm")
+    assert p.returncode == 1 and "Traceback" not in p.stderr and "sha256" in p.stderr
+
+
+def test_surrogate_out_of_range_is_flagged_and_strict_refuses(trained):
+    from dray.surrogate.predict import predict
+
+    root, _ = trained
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DrayWarning)
+        out = predict(TACOMA, truck="electric", temp_c=-30.0, model=root / "models")
+    assert any("temp_mean_c" in w and "outside the training range" in w for w in out[0]["warnings"])
+    with pytest.raises(OutOfRangeError, match="outside the training range"):
+        predict(TACOMA, truck="electric", temp_c=-30.0, model=root / "models", strict=True)
+
+
+def test_surrogate_predict_cli_json_and_compare(trained):
+    root, _ = trained
+    p = run_dray("predict", str(TACOMA), "--model", str(root / "models"), "--json",
+                 "--payload-kg", "8000", "--temp-c", "12", "--compare-physics")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    for k in ("energy_kwh", "per_100km", "interval_low", "interval_high", "model", "warnings",
+              "physics", "difference_pct"):
+        assert k in d
+    assert d["interval_low"] < d["energy_kwh"] < d["interval_high"]
+    assert abs(d["difference_pct"]) < 25
+    p = run_dray("predict", str(TACOMA), "--truck", "diesel", "--model", str(root / "models"),
+                 "--port", "seattle_tacoma", "--month", "1", "--day-type", "cold")
+    assert p.returncode == 0 and " L (" in p.stdout
+
+
+def test_surrogate_predict_many_routes(trained, tmp_path):
+    root, _ = trained
+    for f in EXAMPLES.glob("*.geojson"):
+        shutil.copy(f, tmp_path / f.name)
+    p = run_dray("predict", str(tmp_path), "--model", str(root / "models"), "--json")
+    assert p.returncode == 0, p.stderr
+    lines = [json.loads(x) for x in p.stdout.splitlines()]
+    assert len(lines) == 2 and {x["route"] for x in lines} == {f.stem for f in EXAMPLES.glob("*.geojson")}
+
+
+@pytest.mark.parametrize("args, match", [
+    (["predict", "nope.geojson"], "route file not found"),
+    (["predict", str(TACOMA), "--model", "/nonexistent"], "model folder not found"),
+    (["predict", str(TACOMA), "--payload-kg", "50000"], "payload = 50000 kg is outside"),
+    (["predict", str(TACOMA), "--truck", "tram"], "unknown truck 'tram'"),
+])
+def test_surrogate_predict_bad_input(args, match):
+    p = run_dray(*args)
+    assert p.returncode in (1, 2) and "Traceback" not in p.stderr
+    assert match in p.stderr
+
+
+def test_surrogate_validate_cli_json(trained):
+    root, _ = trained
+    p = run_dray("surrogate", "validate", str(root / "models"), "--data", str(root / "holdout"),
+                 "--json")
+    assert p.returncode == 0, p.stderr
+    rows = [json.loads(x) for x in p.stdout.splitlines()]
+    assert len(rows) == 4
+    for r in rows:
+        for k in ("model", "truck", "target", "n", "mape", "p95_ape", "rmse", "r2", "bias",
+                  "baselines"):
+            assert k in r
+        assert set(r["baselines"]) == {"constant", "link_level"}
