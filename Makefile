@@ -23,13 +23,17 @@ demo: $(STAMP)
 		--payload-kg 12000 --temp-c 10 --plot out/savannah_electric.png
 	$(DRAY) simulate examples/savannah_port_to_i16_warehouse.geojson --truck diesel \
 		--payload-kg 12000 --temp-c 10 --plot out/savannah_diesel.png
-	$(DRAY) simulate examples/tacoma_port_to_plateau_dc.geojson --truck electric \
-		--payload-kg 12000 --temp-c 2 --trace out/tacoma_electric.parquet
 	$(DRAY) performance
-	rm -rf out/dataset out/report
+	rm -rf out/dataset out/holdout out/report out/models
 	$(DRAY) dataset build --out out/dataset
-	$(DRAY) dataset describe out/dataset
+	$(DRAY) dataset build --spec holdout --out out/holdout
 	$(DRAY) dataset report out/dataset --out out/report
+	$(DRAY) surrogate train --data out/dataset --holdout out/holdout --out out/models
+	$(DRAY) surrogate validate out/models --data out/holdout
+	$(DRAY) predict examples/savannah_port_to_i16_warehouse.geojson --model out/models \
+		--payload-kg 12000 --temp-c 10 --compare-physics
+	$(DRAY) predict examples/tacoma_port_to_plateau_dc.geojson --truck diesel --model out/models \
+		--payload-kg 12000 --port seattle_tacoma --month 1 --day-type cold --compare-physics
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -40,6 +44,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_dataset.py
+	$(PY) benchmarks/bench_predict.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -11,6 +11,7 @@ library.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pandas as pd
@@ -77,12 +78,14 @@ TARGETS = {"electric": ("kwh_per_100km", "kWh/100 km", "battery_net_kwh", "kWh")
 MONOTONE_INCREASING = ("gross_mass_kg",)  # physics: more mass never less energy
 
 
+@lru_cache(maxsize=1)
 def _cd0() -> dict[str, float]:
     from dray.physics import load_road_load
 
     return {k: c.cd0 for k, c in load_road_load().configs.items()}
 
 
+@lru_cache(maxsize=1)
 def _area() -> float:
     from dray.physics import load_road_load
 
@@ -105,52 +108,64 @@ def glossary_markdown() -> str:
 
 
 def from_stats(stats: pd.DataFrame | dict, truck: str) -> pd.DataFrame:
-    """Features from route/weather statistics and vehicle columns (dataset rows or one trip)."""
-    d = pd.DataFrame([stats]) if isinstance(stats, dict) else stats
-    km = d["route_distance_km"].astype(float)
-    out = pd.DataFrame({
-        "route_distance_km": km,
-        "elevation_gain_per_km": d["elevation_gain_m"] / km,
-        "elevation_loss_per_km": d["elevation_loss_m"] / km,
-        "net_elevation_per_km": d["net_elevation_m"] / km,
-        "max_elevation_m": d["max_elevation_m"],
-        "mean_abs_grade_pct": d["mean_abs_grade_pct"],
-        "grade_p95_pct": d["grade_p95_pct"],
-        "share_uphill_gt2pct": d["share_uphill_gt2pct"],
-        "share_downhill_gt2pct": d["share_downhill_gt2pct"],
-        "stops_per_km": d["stops_per_km"],
-        "stop_dwell_s_per_km": d["stop_dwell_s"] / km,
-        "limit_drops_per_km": d["limit_drops_per_km"],
-        "mean_limit_kph": d["mean_limit_kph"],
-        "sd_limit_kph": d["sd_limit_kph"],
-        "min_limit_kph": d["min_limit_kph"],
-        "share_highway": d["share_highway"],
-        "free_flow_speed_kph": km / (d["free_flow_time_s"] / 3600.0),
-        "temp_mean_c": d["temp_mean_c"],
-        "temp_min_c": d["temp_min_c"],
-        "temp_max_c": d["temp_max_c"],
-        "temp_start_c": d["temp_start_c"],
-        "air_density_mean_kgm3": d["air_density_mean_kgm3"],
-        "headwind_mean_mps": d["headwind_mean_mps"],
-        "wind_mps": d["wind_mps"],
-        "gross_mass_kg": d["gross_mass_kg"],
-        "config_bobtail": (d["config"] == "bobtail").astype(float),
-        "config_flatbed": (d["config"] == "flatbed").astype(float),
-    })
-    cd0 = d["config"].map(_cd0()).astype(float)
-    v = d["mean_limit_kph"] / 3.6
-    m = d["gross_mass_kg"].astype(float)
+    """Features from route/weather statistics and vehicle columns (dataset rows or one trip).
+
+    Computed on numpy columns (one DataFrame at the end), so a single trip costs well
+    under a millisecond.
+    """
+    if isinstance(stats, dict):
+        col = {k: np.asarray([v]) for k, v in stats.items()}
+    else:
+        col = {k: stats[k].to_numpy() for k in stats.columns}
+
+    def f(name):
+        return col[name].astype(np.float64)
+
+    km = f("route_distance_km")
+    config = col["config"].astype(str)
+    cd0 = np.array([_cd0()[c] for c in config], dtype=np.float64)
+    v = f("mean_limit_kph") / 3.6
+    m = f("gross_mass_kg")
     to_kwh100 = 1e5 / 3.6e6  # N (J/m) -> kWh/100 km
-    out["aero_index_kwh_per_100km"] = (0.5 * d["air_density_mean_kgm3"] * cd0 * _area()
-                                       * (v + d["headwind_mean_mps"]) ** 2 * to_kwh100)
-    out["rolling_index_kwh_per_100km"] = m * 9.80665 * 0.0055 * to_kwh100
-    out["climb_index_kwh_per_100km"] = m * 9.80665 * d["elevation_gain_m"] / km / 1000 * to_kwh100
-    out["stop_index_kwh_per_100km"] = m * d["kinetic_j_per_kg_per_km"] / 1000 * to_kwh100
-    out["start_limit_kph"] = d["start_limit_kph"]
+    out = {
+        "route_distance_km": km,
+        "elevation_gain_per_km": f("elevation_gain_m") / km,
+        "elevation_loss_per_km": f("elevation_loss_m") / km,
+        "net_elevation_per_km": f("net_elevation_m") / km,
+        "max_elevation_m": f("max_elevation_m"),
+        "mean_abs_grade_pct": f("mean_abs_grade_pct"),
+        "grade_p95_pct": f("grade_p95_pct"),
+        "share_uphill_gt2pct": f("share_uphill_gt2pct"),
+        "share_downhill_gt2pct": f("share_downhill_gt2pct"),
+        "stops_per_km": f("stops_per_km"),
+        "stop_dwell_s_per_km": f("stop_dwell_s") / km,
+        "limit_drops_per_km": f("limit_drops_per_km"),
+        "mean_limit_kph": f("mean_limit_kph"),
+        "sd_limit_kph": f("sd_limit_kph"),
+        "min_limit_kph": f("min_limit_kph"),
+        "share_highway": f("share_highway"),
+        "free_flow_speed_kph": km / (f("free_flow_time_s") / 3600.0),
+        "temp_mean_c": f("temp_mean_c"),
+        "temp_min_c": f("temp_min_c"),
+        "temp_max_c": f("temp_max_c"),
+        "temp_start_c": f("temp_start_c"),
+        "air_density_mean_kgm3": f("air_density_mean_kgm3"),
+        "headwind_mean_mps": f("headwind_mean_mps"),
+        "wind_mps": f("wind_mps"),
+        "gross_mass_kg": m,
+        "aero_index_kwh_per_100km": (0.5 * f("air_density_mean_kgm3") * cd0 * _area()
+                                     * (v + f("headwind_mean_mps")) ** 2 * to_kwh100),
+        "rolling_index_kwh_per_100km": m * 9.80665 * 0.0055 * to_kwh100,
+        "climb_index_kwh_per_100km": m * 9.80665 * f("elevation_gain_m") / km / 1000 * to_kwh100,
+        "stop_index_kwh_per_100km": m * f("kinetic_j_per_kg_per_km") / 1000 * to_kwh100,
+        "start_limit_kph": f("start_limit_kph"),
+        "config_bobtail": (config == "bobtail").astype(np.float64),
+        "config_flatbed": (config == "flatbed").astype(np.float64),
+    }
     if truck == "electric":
-        out["battery_kwh"] = d["battery_kwh"].astype(float)
-        out["soc0"] = d["soc0"].astype(float)
-    return out[feature_names(truck)].astype(np.float64).reset_index(drop=True)
+        out["battery_kwh"] = f("battery_kwh")
+        out["soc0"] = f("soc0")
+    return pd.DataFrame({k: out[k] for k in feature_names(truck)})
 
 
 def trip_stats(route, weather, vehicle) -> dict:

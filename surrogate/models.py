@@ -94,7 +94,7 @@ class GBMRegressor:
 class MLPRegressor:
     def __init__(self, hidden: tuple[int, ...] = (128, 128, 64), lr: float = 2e-3,
                  weight_decay: float = 1e-5, epochs: int = 600, batch_size: int = 256,
-                 patience: int = 60, seed: int = 0, n_members: int = 5):
+                 patience: int = 60, seed: int = 0, n_members: int = 2):
         self.n_members = n_members
         self.hidden = hidden
         self.lr = lr

@@ -23,6 +23,23 @@ from .features import trip_features
 UNITS = {"electric": ("energy_kwh", "kWh"), "diesel": ("fuel_l", "L")}
 
 
+_MODELS: dict = {}
+
+
+def _cached_model(model, truck, name):
+    """Load a model once per process (re-verified when its card or ONNX file changes)."""
+    from .export import model_dir
+
+    d = model_dir(model)
+    stamp = tuple((f.name, f.stat().st_mtime_ns) for f in sorted(d.glob("*.json")))
+    key = (str(d), truck, name)
+    hit = _MODELS.get(key)
+    if hit is None or hit[0] != stamp:
+        hit = (stamp, load_model(model, truck, name))
+        _MODELS[key] = hit
+    return hit[1]
+
+
 def _routes(path: Path):
     """Routes of a file (one route, or several in a FeatureCollection grouped by the
     ``route`` property) or of every .geojson/.json file in a folder."""
@@ -94,7 +111,7 @@ def predict(route, *, truck: str = "electric", payload_kg: float | None = None,
     with warnings.catch_warnings(record=True) as route_warnings:
         warnings.simplefilter("always", DrayWarning)
         routes = [route] if isinstance(route, Route) else list(_routes(Path(route)))
-    predictor = load_model(model, truck, model_name)
+    predictor = _cached_model(model, truck, model_name)
     out = []
     for r in routes:
         with warnings.catch_warnings(record=True) as caught:

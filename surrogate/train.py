@@ -198,6 +198,9 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
                                      "metrics": metrics})
         index["default"][truck] = best[1]
     (out / "models.json").write_text(json.dumps(index, indent=1) + "\n")
+    from .features import glossary_markdown
+
+    (out / "features.md").write_text("# dray surrogate features\n\n" + glossary_markdown())
     rep_dir = out / "report"
     rep_dir.mkdir(exist_ok=True)
     parity_plots(plots, rep_dir)
