@@ -12,12 +12,7 @@ this 2-core machine.
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
-import signal
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -58,40 +53,15 @@ def main() -> None:
 
 
 def _dask(spec, tmp: Path, workers: int) -> None:
-    from distributed import Client
-
     from dray.datasets.build import build_dataset
+    from dray.datasets.cluster import local_cluster
     from dray.datasets.design import load_spec
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
-    bindir = Path(sys.executable).parent
-    procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1",
-                               "--port", str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, start_new_session=True)]
-    try:
-        time.sleep(1.0)
-        for _ in range(workers):
-            procs.append(subprocess.Popen([str(bindir / "dask"), "worker", addr, "--nthreads", "1",
-                                           "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL, start_new_session=True,
-                                          env=dict(os.environ, NUMBA_NUM_THREADS="1")))
-        with Client(addr, timeout="30s") as c:
-            c.wait_for_workers(workers, timeout=60)
+    with local_cluster(n_workers=workers) as addr:
         build_dataset(load_spec("default", n=8), tmp / "dwarm", scheduler=addr)  # warm workers
         t0 = time.perf_counter()
         man = build_dataset(spec, tmp / "dask", scheduler=addr)
         _rate(f"Dask, {workers} workers", man, tmp / "dask", time.perf_counter() - t0)
-    finally:
-        for p in procs:
-            try:
-                os.killpg(p.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        for p in procs:
-            p.wait(timeout=30)
 
 
 if __name__ == "__main__":

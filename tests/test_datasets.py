@@ -247,40 +247,16 @@ def _free_port() -> int:
 
 def test_datasets_dask_cluster_build_equals_local(tmp_path):
     pytest.importorskip("distributed")
-    bindir = Path(sys.executable).parent
-    port = _free_port()
-    addr = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
-    procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--host", "127.0.0.1",
-                               "--port", str(port), "--no-dashboard"], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True)]
-    try:
-        time.sleep(1.0)
-        for _ in range(2):
-            procs.append(subprocess.Popen([str(bindir / "dask"), "worker", addr, "--nthreads",
-                                           "1", "--nworkers", "1", "--no-dashboard"], env=env,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                          start_new_session=True))
-        from distributed import Client
+    from dray.datasets.cluster import local_cluster
 
-        with Client(addr, timeout="30s") as c:
-            c.wait_for_workers(2, timeout=60)
-        spec = load_spec(SMALL)
+    spec = load_spec(SMALL)
+    with local_cluster(n_workers=2) as addr:  # a real scheduler and two worker processes
         man = build_dataset(spec, tmp_path / "dask", scheduler=addr)
-        assert man["complete"] and man["execution"]["scheduler"] == addr
-        build_dataset(spec, tmp_path / "local")
-        pd.testing.assert_frame_equal(read_dataset(tmp_path / "dask"),
-                                      read_dataset(tmp_path / "local"))
-        assert _hashes(tmp_path / "dask") == _hashes(tmp_path / "local")
-    finally:
-        for p in procs:
-            try:
-                os.killpg(p.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        for p in procs:
-            p.wait(timeout=30)
+    assert man["complete"] and man["execution"]["scheduler"] == addr
+    build_dataset(spec, tmp_path / "local")
+    pd.testing.assert_frame_equal(read_dataset(tmp_path / "dask"),
+                                  read_dataset(tmp_path / "local"))
+    assert _hashes(tmp_path / "dask") == _hashes(tmp_path / "local")
 
 
 def test_datasets_bad_out_and_scheduler(tmp_path):
