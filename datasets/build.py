@@ -106,6 +106,7 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
 
     from dray.physics import Settings, make_vehicle, simulate_batch
     from dray.physics.errors import DrayWarning
+    from dray.physics.simulate import gross_mass_limit_kg
 
     from .design import _validate
 
@@ -125,8 +126,6 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
             veh = make_vehicle(truck, gross_mass_kg=glo + (ghi - glo) * r.gross_mass_kg_u, **kw)
         else:
             probe = make_vehicle(truck, payload_kg=0.0, **kw)
-            from dray.physics.simulate import gross_mass_limit_kg
-
             cap = max(0.0, gross_mass_limit_kg(truck) - probe.empty_mass_kg)
             plo = min(r.payload_kg_lo, cap)
             phi = min(r.payload_kg_hi, cap)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .features import FEATURES, TARGETS, feature_names, from_stats
+from .features import FEATURES, TARGETS, from_stats
 from .validate import Baselines, evaluate, parity_plots, truck_rows
 
 FAMILIES = ("gbm", "mlp")
@@ -261,5 +261,3 @@ def report_markdown(report: dict) -> str:
                   f"![parity]({m['model']}_parity.png)", ""]
     return "\n".join(lines) + "\n"
 
-
-__all__ = ["cached_dataset", "train", "feature_names"]
