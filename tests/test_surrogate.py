@@ -188,3 +188,23 @@ def test_surrogate_validate_cli_json(trained):
                   "baselines"):
             assert k in r
         assert set(r["baselines"]) == {"constant", "link_level"}
+
+
+@pytest.mark.parametrize("truck", ["electric", "diesel"])
+def test_surrogate_shipped_models_verify_and_agree_with_physics(truck):
+    """The models shipped in dray.models load (sha256 checked) and predict an example trip
+    within 8 % of the full simulator (their hold-out P95 is about 6 %)."""
+    from dray.physics import Settings, simulate
+    from dray.surrogate.predict import predict
+
+    m = load_model(None, truck)
+    assert m.card["truck"] == truck and m.card["metrics"]["holdout"]["mape"] < 2.5
+    r = read_geojson(TACOMA)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DrayWarning)
+        out = predict(r, truck=truck, payload_kg=12_000, temp_c=8.0, wind_mps=3.0)[0]
+    veh = make_vehicle(truck, payload_kg=12_000)
+    sim = simulate(veh, r, Weather(temp_c=8.0, wind_mps=3.0), Settings(recharge_when_empty=True))
+    phys = sim.battery_net_kwh if truck == "electric" else sim.fuel_l
+    key = "energy_kwh" if truck == "electric" else "fuel_l"
+    assert out[key] == pytest.approx(phys, rel=0.08)
