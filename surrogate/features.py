@@ -71,8 +71,20 @@ _COMMON = [
 _ELECTRIC = [
     Feature("battery_kwh", "kWh", "pack nominal energy", 100.0, 1200.0),
     Feature("soc0", "1", "state of charge at departure", 0.0, 1.0),
+    Feature("btms_heat_index_kwh_per_100km", "kWh/100 km",
+            "electric energy to warm a pack soaked at the start temperature to 22 degC, "
+            "limited by heater power x trip time (parameter-set BTMS values)", 0.0, 5000.0),
+    Feature("btms_cool_index_kwh_per_100km", "kWh/100 km",
+            "the same for cooling a pack that starts above 30 degC down to 28 degC",
+            0.0, 5000.0),
 ]
-FEATURES = {"electric": _COMMON + _ELECTRIC, "diesel": list(_COMMON)}
+_TIME = [
+    Feature("trip_hours_per_100km", "h/100 km", "(free-flow time + stop dwell) per 100 km",
+            0.0, 100.0),
+    Feature("hvac_index_kwh_per_100km", "kWh/100 km",
+            "trip time x the truck's HVAC load curve at the mean temperature", 0.0, 1000.0),
+]
+FEATURES = {"electric": _COMMON + _TIME + _ELECTRIC, "diesel": _COMMON + _TIME}
 TARGETS = {"electric": ("kwh_per_100km", "kWh/100 km", "battery_net_kwh", "kWh"),
            "diesel": ("l_per_100km", "L/100 km", "fuel_l", "L")}
 MONOTONE_INCREASING = ("gross_mass_kg",)  # physics: more mass never less energy
@@ -162,10 +174,49 @@ def from_stats(stats: pd.DataFrame | dict, truck: str) -> pd.DataFrame:
         "config_bobtail": (config == "bobtail").astype(np.float64),
         "config_flatbed": (config == "flatbed").astype(np.float64),
     }
+    hours = (f("free_flow_time_s") + f("stop_dwell_s")) / 3600.0
+    per100 = 100.0 / km
+    out["trip_hours_per_100km"] = hours * per100
+    temps, loads = _hvac_curve(truck)
+    out["hvac_index_kwh_per_100km"] = hours * np.interp(f("temp_mean_c"), temps, loads) * per100
     if truck == "electric":
-        out["battery_kwh"] = f("battery_kwh")
+        b = f("battery_kwh")
+        out["battery_kwh"] = b
         out["soc0"] = f("soc0")
+        bt = _btms()
+        t0 = f("temp_start_c")
+        heat = b * bt["c_per_kwh"] * np.maximum(0.0, bt["heat_off"] - t0) / 3.6e6 / bt["cop_h"]
+        heat = np.minimum(heat, b * bt["heat_kw_per_kwh"] / bt["cop_h"] * hours)
+        heat = np.where(t0 < bt["heat_on"], heat, 0.0)
+        cool = b * bt["c_per_kwh"] * np.maximum(0.0, t0 - bt["cool_off"]) / 3.6e6 / bt["cop_c"]
+        cool = np.minimum(cool, b * bt["cool_kw_per_kwh"] / bt["cop_c"] * hours)
+        cool = np.where(t0 > bt["cool_on"], cool, 0.0)
+        out["btms_heat_index_kwh_per_100km"] = heat * per100
+        out["btms_cool_index_kwh_per_100km"] = cool * per100
     return pd.DataFrame({k: out[k] for k in feature_names(truck)})
+
+
+@lru_cache(maxsize=2)
+def _hvac_curve(truck: str):
+    from dray.physics import load_truck
+
+    a = load_truck(truck).auxiliaries
+    return np.asarray(a.hvac_load_temp_degc), np.asarray(a.hvac_load_kw)
+
+
+@lru_cache(maxsize=1)
+def _btms() -> dict[str, float]:
+    from dray.physics import load_truck
+
+    t = load_truck("electric")
+    bp, cell = t.battery, t.cell.cell
+    per_kwh = cell.heat_capacity_j_per_k / (cell.energy_nominal_wh / 1000.0)
+    return {"c_per_kwh": per_kwh + bp.housing_heat_capacity_j_per_k_per_kwh,
+            "heat_on": bp.heat_on_below_degc, "heat_off": bp.heat_off_above_degc,
+            "cool_on": bp.cool_on_above_degc, "cool_off": bp.cool_off_below_degc,
+            "cop_h": bp.heater_cop, "cop_c": bp.chiller_cop,
+            "heat_kw_per_kwh": bp.heater_heat_kw_per_kwh,
+            "cool_kw_per_kwh": bp.chiller_heat_kw_per_kwh}
 
 
 def trip_stats(route, weather, vehicle) -> dict:

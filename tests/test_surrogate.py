@@ -208,3 +208,23 @@ def test_surrogate_shipped_models_verify_and_agree_with_physics(truck):
     phys = sim.battery_net_kwh if truck == "electric" else sim.fuel_l
     key = "energy_kwh" if truck == "electric" else "fuel_l"
     assert out[key] == pytest.approx(phys, rel=0.08)
+
+
+def test_surrogate_shipped_models_meet_accuracy_on_the_holdout_design(tmp_path):
+    """Issue 4: on the `holdout` design (never trained on), electric trip-energy MAPE <= 2 % and
+    P95 <= 5 %, diesel fuel MAPE <= 2 %, and at least 5x lower MAPE than the constant-per-km
+    baseline.  The hold-out dataset is rebuilt here from its spec."""
+    from dray.surrogate.export import SHIPPED
+    from dray.surrogate.validate import validate
+
+    build_dataset(load_spec("holdout"), tmp_path / "holdout")
+    idx = json.loads((Path(str(SHIPPED)) / "models.json").read_text())
+    res = {r["model"]: r for r in validate(Path(str(SHIPPED)), tmp_path / "holdout")}
+    e, d = res[idx["default"]["electric"]], res[idx["default"]["diesel"]]
+    assert e["mape"] <= 2.0 and e["p95_ape"] <= 5.0
+    assert d["mape"] <= 2.0
+    for r in (e, d):
+        assert r["baselines"]["constant"]["mape"] >= 5 * r["mape"]
+        # the 90 % interval is calibrated on unseen routes of the training design; on the
+        # hold-out design it covers 78-92 % of trips (measured), so the check is >= 75 %
+        assert 0.75 <= r["interval_coverage"] <= 0.97
