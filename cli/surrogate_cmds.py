@@ -42,16 +42,14 @@ def train_cmd(
 def validate_cmd(
     model_dir: Annotated[Path, typer.Argument(help="Model folder.")],
     data: Annotated[Path, typer.Option(help="Dataset folder to validate on.")],
-    report: Annotated[Path | None, typer.Option(help="Write parity plots and report.json "
-                                                     "here.")] = None,
+    report: Annotated[Path | None, typer.Option(help="Write report.md, report.json and parity "
+                                                     "/ error plots here.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per model.")] = False,
 ) -> None:
     """Accuracy on a dataset the models never saw, against the constant and link-level baselines."""
     from dray.surrogate.validate import validate
 
     res = validate(model_dir, data, report_dir=report)
-    if report is not None:
-        (report / "report.json").write_text(json.dumps(res, indent=1) + "\n")
     for r in res:
         if as_json:
             keys = ("model", "truck", "target", "n", "mape", "p95_ape", "rmse", "r2", "bias")

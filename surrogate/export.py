@@ -100,6 +100,11 @@ class Predictor:
         return np.exp(out.astype(np.float64))
 
     def predict(self, X: pd.DataFrame, strict: bool = False) -> pd.DataFrame:
+        missing = [n for n in self.feature_names if n not in X.columns]
+        if missing:
+            raise ModelError(f"model '{self.name}' needs feature(s) {', '.join(missing)} that "
+                             "this version of dray does not compute; retrain it with "
+                             f"'{self.card.get('rebuild', 'dray surrogate train')}'")
         warn = self.check_ranges(X)
         if warn and strict:
             raise OutOfRangeError(warn[0] + " (--strict refuses extrapolation)")

@@ -165,4 +165,25 @@ def validate(model_dir: str | Path, data: str | Path, baselines_from: dict | Non
     if report_dir is not None:
         report_dir.mkdir(parents=True, exist_ok=True)
         parity_plots(plots, report_dir)
+        (report_dir / "report.json").write_text(json.dumps(out, indent=1) + "\n")
+        (report_dir / "report.md").write_text(validation_markdown(out, str(data)))
     return out
+
+
+def validation_markdown(results: list[dict], data: str) -> str:
+    lines = ["# dray surrogate validation", "", f"data: `{data}`", "",
+             "| model | truck | n | MAPE % | P95 % | RMSE | R^2 | bias % | interval coverage | "
+             "constant MAPE % | link-level MAPE % |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        b = r["baselines"]
+        lines.append(f"| {r['model']} | {r['truck']} | {r['n']} | {r['mape']:.2f} | "
+                     f"{r['p95_ape']:.2f} | {r['rmse']:.2f} {r['unit']} | {r['r2']:.4f} | "
+                     f"{r['bias']:+.2f} | {r['interval_coverage'] * 100:.0f} % | "
+                     f"{b['constant']['mape']:.1f} | {b['link_level']['mape']:.1f} |")
+    lines.append("")
+    for r in results:
+        for g, levels in r["by"].items():
+            cells = ", ".join(f"{k} {v['mape']:.2f} %" for k, v in levels.items())
+            lines.append(f"- {r['model']} MAPE by {g}: {cells}")
+        lines.append(f"- ![{r['model']}]({r['model']}_parity.png)")
+    return "\n".join(lines) + "\n"

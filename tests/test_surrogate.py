@@ -228,3 +228,27 @@ def test_surrogate_shipped_models_meet_accuracy_on_the_holdout_design(tmp_path):
         # the 90 % interval is calibrated on unseen routes of the training design; on the
         # hold-out design it covers 78-92 % of trips (measured), so the check is >= 75 %
         assert 0.75 <= r["interval_coverage"] <= 0.97
+
+
+def test_surrogate_validate_writes_markdown_json_and_plots(trained, tmp_path):
+    root, _ = trained
+    p = run_dray("surrogate", "validate", str(root / "models"), "--data", str(root / "holdout"),
+                 "--report", str(tmp_path / "rep"))
+    assert p.returncode == 0, p.stderr
+    assert "constant MAPE" in p.stdout
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "| electric_mlp | electric |" in md
+    assert len(json.loads((tmp_path / "rep" / "report.json").read_text())) == 4
+    assert (tmp_path / "rep" / "diesel_gbm_parity.png").stat().st_size > 1000
+
+
+def test_surrogate_model_needing_an_unknown_feature_is_a_clear_error(trained, tmp_path):
+    from dray.surrogate.export import ModelError as ME
+
+    root, _ = trained
+    m = load_model(root / "models", "diesel", "diesel_gbm")
+    m.card["features"].append({"name": "moon_phase", "unit": "1", "train_min": 0,
+                               "train_max": 1})
+    X = trip_features(read_geojson(TACOMA), Weather(), make_vehicle("diesel"))
+    with pytest.raises(ME, match="needs feature\\(s\\) moon_phase"):
+        m.predict(X)
