@@ -139,11 +139,22 @@ def geodesic_segments(lon_deg: np.ndarray, lat_deg: np.ndarray) -> tuple[np.ndar
 
 
 def smooth_elevation(z: np.ndarray, ds_m: float, window_m: float = DEFAULT_SMOOTH_M) -> np.ndarray:
-    """Gaussian smoothing of an elevation profile (sigma = window/4, edges reflected)."""
-    from scipy.ndimage import gaussian_filter1d
+    """Gaussian smoothing of an elevation profile (sigma = window/4, edge values extended).
 
+    The same filter as ``scipy.ndimage.gaussian_filter1d(z, sigma, mode="nearest")``
+    (kernel truncated at 4 sigma; tested equal), written with numpy so that reading a
+    route does not pay scipy's import time on the predict path.
+    """
+    z = np.asarray(z, float)
     sigma = max(window_m / 4.0 / ds_m, 1e-6)
-    return gaussian_filter1d(np.asarray(z, float), sigma, mode="nearest")
+    radius = int(4.0 * sigma + 0.5)
+    if radius == 0:
+        return z.copy()
+    x = np.arange(-radius, radius + 1, dtype=float)
+    w = np.exp(-0.5 * (x / sigma) ** 2)
+    w /= w.sum()
+    padded = np.concatenate([np.full(radius, z[0]), z, np.full(radius, z[-1])])
+    return np.convolve(padded, w, mode="valid")
 
 
 def build_route(distance_m, elevation_m, speed_limit_mps, heading_rad=None, stops=None, *,

@@ -152,3 +152,15 @@ def test_route_example_files_are_valid_geojson():
         obj = json.loads(f.read_text())
         assert obj["type"] == "FeatureCollection"
         assert obj["properties"]["synthetic"] is True
+
+
+def test_route_smoothing_equals_scipy_gaussian_filter():
+    from scipy.ndimage import gaussian_filter1d
+
+    from dray.physics.route import smooth_elevation
+
+    rng = np.random.default_rng(0)
+    z = np.cumsum(rng.normal(0, 1, 3000)) + 40 * np.sin(np.arange(3000) / 50)
+    for ds, win in ((10.0, 200.0), (10.0, 300.0), (25.0, 100.0)):
+        ref = gaussian_filter1d(z, win / 4 / ds, mode="nearest")
+        assert np.allclose(smooth_elevation(z, ds, win), ref, rtol=0, atol=1e-9)
