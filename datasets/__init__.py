@@ -1,4 +1,7 @@
-"""dray.datasets: synthetic port routes, weather, designed experiments into Parquet.
+"""dray.datasets: synthetic port routes, climatology weather, designed experiments into Parquet.
 
-Built in a later issue (see the project's issue list); depends on dray.physics only.
+    from dray.datasets.design import load_spec
+    from dray.datasets.build import build_dataset, read_dataset
+
+Depends on dray.physics only.
 """
