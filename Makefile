@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py
 	$(PY) benchmarks/bench_dataset.py
 	$(PY) benchmarks/bench_predict.py
+	$(PY) benchmarks/bench_serve.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

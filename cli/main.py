@@ -14,7 +14,7 @@ import typer
 
 from dray.cli.dataset_cmds import dataset_app
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
-from dray.cli.surrogate_cmds import predict_cmd, surrogate_app
+from dray.cli.surrogate_cmds import predict_cmd, serve_cmd, surrogate_app
 
 app = typer.Typer(
     name="dray",
@@ -30,6 +30,7 @@ app.command("performance")(performance_cmd)
 app.add_typer(dataset_app)
 app.add_typer(surrogate_app)
 app.command("predict")(predict_cmd)
+app.command("serve")(serve_cmd)
 
 
 @app.callback(invoke_without_command=True)

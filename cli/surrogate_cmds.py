@@ -118,3 +118,21 @@ def predict_cmd(
         typer.echo(line)
         for w in r["warnings"]:
             print(f"dray: warning: {w}", file=sys.stderr)
+
+
+def serve_cmd(
+    host: Annotated[str, typer.Option(help="Address to listen on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="TCP port.")] = 8000,
+    model: Annotated[list[Path] | None, typer.Option(help="Model folder(s) (default: the "
+                                                          "shipped models); repeatable.")] = None,
+) -> None:
+    """Serve the surrogate over HTTP (FastAPI + uvicorn); OpenAPI docs at /docs."""
+    if not 1 <= port <= 65535:
+        raise DrayUsageError(f"--port {port} is outside the valid range 1..65535")
+    import uvicorn
+
+    from dray.surrogate.service import create_app
+
+    app = create_app(list(model) if model else None)
+    _log(f"serving surrogate models on http://{host}:{port} (docs at /docs)")
+    uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
