@@ -6,7 +6,6 @@ import hashlib
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -17,6 +16,7 @@ import pandas as pd
 import pytest
 
 from dray.datasets.build import BuildError, build_dataset, read_dataset, read_manifest
+from dray.datasets.cluster import free_port
 from dray.datasets.design import SpecError, design_table, load_spec
 from dray.datasets.ports import PORTS, load_port
 from dray.datasets.routes import (
@@ -239,11 +239,6 @@ def test_datasets_killed_build_resumes_without_loss_or_duplicates(tmp_path):
     assert _hashes(out) == _hashes(ref)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
 
 def test_datasets_dask_cluster_build_equals_local(tmp_path):
     pytest.importorskip("distributed")
@@ -281,7 +276,7 @@ def test_datasets_bad_out_and_scheduler(tmp_path):
 
 
 def test_datasets_unreachable_scheduler_leaves_nothing(tmp_path):
-    port = _free_port()
+    port = free_port()
     p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"),
                  "--scheduler", f"tcp://127.0.0.1:{port}", timeout=120)
     assert p.returncode == 1 and "Traceback" not in p.stderr

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import http.client
 import json
-import socket
 import subprocess
 import sys
 import time
@@ -12,21 +11,18 @@ from pathlib import Path
 
 import pytest
 
+from dray.datasets.cluster import free_port
+
 from .conftest import EXAMPLES, run_dray
 
 TACOMA = EXAMPLES / "tacoma_port_to_plateau_dc.geojson"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
 
 @pytest.fixture(scope="module")
 def server():
     pytest.importorskip("fastapi")
-    port = _free_port()
+    port = free_port()
     exe = Path(sys.executable).with_name("dray")
     proc = subprocess.Popen([str(exe), "serve", "--host", "127.0.0.1", "--port", str(port)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
