@@ -12,7 +12,7 @@ import typer
 from dray.physics.errors import DrayUsageError
 
 surrogate_app = typer.Typer(name="surrogate", add_completion=False, no_args_is_help=True,
-                            help="Surrogate models: train, validate.")
+                            help="Surrogate models: train, validate, export.")
 
 
 def _log(msg: str) -> None:
@@ -63,6 +63,72 @@ def validate_cmd(
                        f"{r['p95_ape']:5.2f} %  R^2 {r['r2']:.4f}  bias {r['bias']:+.2f} %  | "
                        f"constant MAPE {r['baselines']['constant']['mape']:5.1f} %, link-level "
                        f"{r['baselines']['link_level']['mape']:5.1f} %")
+
+
+@surrogate_app.command("export")
+def export_cmd(
+    model_dir: Annotated[Path | None, typer.Argument(help="Model folder (default: the shipped "
+                                                          "models).")] = None,
+    lookup_table: Annotated[Path | None, typer.Option(help="Write a lookup table: OUT.xlsx "
+                                                           "(grid, defaults, a Trip sheet whose "
+                                                           "formulas interpolate) or OUT.csv."
+                                                      )] = None,
+    grid: Annotated[list[str] | None, typer.Option(help="Grid axis NAME=START:STOP:N (N points) "
+                                                        "or NAME=V1,V2,..., repeatable; NAME=V "
+                                                        "fixes an input.  Inputs: distance_km, "
+                                                        "payload_kg, temp_c, battery_kwh, soc0 "
+                                                        "(default: distance_km=10,15,...,390 "
+                                                        "(20 points) payload_kg=0:18000:7 "
+                                                        "temp_c=0:35:8)."
+                                                   )] = None,
+    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    model_name: Annotated[str | None, typer.Option(help="Model in the folder (default: the "
+                                                        "folder's default for the truck).")] = None,
+    port: Annotated[str, typer.Option(help="Port whose typical route is used: savannah, "
+                                           "houston, seattle_tacoma.")] = "savannah",
+    direction: Annotated[str, typer.Option(help="outbound or inbound.")] = "outbound",
+    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    strict: Annotated[bool, typer.Option(help="Refuse grid points outside the training "
+                                              "ranges.")] = False,
+    service_workbook: Annotated[Path | None, typer.Option(help="Also write a workbook that asks "
+                                                               "a running 'dray serve' through "
+                                                               "WEBSERVICE().")] = None,
+    url: Annotated[str, typer.Option(help="Service URL for --service-workbook.")] =
+        "http://127.0.0.1:8000",
+) -> None:
+    """Spreadsheet exports: a lookup table with interpolating formulas; a WEBSERVICE() workbook."""
+    from dray.surrogate.lookup import build_lookup, parse_grid, write_lookup, write_service_workbook
+
+    if truck not in ("electric", "diesel"):
+        raise DrayUsageError(f"unknown truck '{truck}'; valid: electric, diesel")
+    if lookup_table is None and service_workbook is None:
+        raise DrayUsageError("nothing to export: give --lookup-table OUT.xlsx|OUT.csv and/or "
+                             "--service-workbook OUT.xlsx")
+    if lookup_table is not None:
+        if lookup_table.suffix.lower() not in (".xlsx", ".csv"):
+            raise DrayUsageError(f"--lookup-table {lookup_table}: the file must end in .xlsx or "
+                                 ".csv")
+        table = build_lookup(model_dir, truck=truck, model_name=model_name,
+                             grid=parse_grid(grid), port=port, direction=direction,
+                             config=config, strict=strict)
+        axes = ", ".join(f"{k} {v[0]:g}..{v[-1]:g} ({len(v)} points)"
+                         for k, v in table.axes.items())
+        _log(f"model {table.predictor.name}; grid {axes}; {len(table.grid)} points")
+        _log(f"defaults: {table.describe_defaults()}")
+        outside = int((~table.grid.in_training_range).sum())
+        if outside:
+            _log(f"warning: {outside} grid point(s) have a feature outside the model's training "
+                 "range (column in_training_range; --strict refuses them)")
+        _log(f"interpolation error at the {table.centre_error['n']} cell centres: P95 "
+             f"{table.centre_error['p95_pct']:.2f} %, max {table.centre_error['max_pct']:.2f} %")
+        write_lookup(table, lookup_table)
+        _log(f"wrote {lookup_table}")
+    if service_workbook is not None:
+        if service_workbook.suffix.lower() != ".xlsx":
+            raise DrayUsageError(f"--service-workbook {service_workbook}: the file must end in "
+                                 ".xlsx")
+        write_service_workbook(service_workbook, url=url, truck=truck)
+        _log(f"wrote {service_workbook} (asks {url})")
 
 
 def predict_cmd(

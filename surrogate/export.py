@@ -94,9 +94,25 @@ class Predictor:
                             f"{lo:.4g}..{hi:.4g} {f['unit']}")
         return msgs
 
+    def in_range(self, X: pd.DataFrame) -> np.ndarray:
+        """Per row: every feature finite and inside the model's training range."""
+        ok = np.ones(len(X), dtype=bool)
+        for f in self.card["features"]:
+            col = X[f["name"]].to_numpy(float)
+            ok &= (col >= f["train_min"] - 1e-9) & (col <= f["train_max"] + 1e-9)
+        return ok
+
     def predict_per_100km(self, X: pd.DataFrame) -> np.ndarray:
         Xa = np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
         out = self.session.run(None, {"features": Xa})[0].reshape(-1)
+        return np.exp(out.astype(np.float64))
+
+    def predict_per_100km_rowwise(self, X: pd.DataFrame) -> np.ndarray:
+        """As :meth:`predict_per_100km`, one session call per row: bit-identical to predicting
+        each trip on its own (a batched run may differ in the last float32 bit)."""
+        Xa = np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
+        out = np.array([self.session.run(None, {"features": Xa[i:i + 1]})[0].item()
+                        for i in range(len(Xa))])
         return np.exp(out.astype(np.float64))
 
     def predict(self, X: pd.DataFrame, strict: bool = False) -> pd.DataFrame:

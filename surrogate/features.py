@@ -219,12 +219,19 @@ def _btms() -> dict[str, float]:
             "cool_kw_per_kwh": bp.chiller_heat_kw_per_kwh}
 
 
-def trip_stats(route, weather, vehicle) -> dict:
-    """Route, weather and vehicle statistics of one trip (the columns a dataset row carries)."""
-    from dray.datasets.summary import route_summary, weather_summary
+def route_stats(route) -> dict:
+    """Route statistics of one route (reusable across weathers and vehicles)."""
+    from dray.datasets.summary import route_summary
 
     rs = route_summary(route)
-    stats = {("route_distance_km" if k == "distance_km" else k): v for k, v in rs.items()}
+    return {("route_distance_km" if k == "distance_km" else k): v for k, v in rs.items()}
+
+
+def trip_stats(route, weather, vehicle, route_statistics: dict | None = None) -> dict:
+    """Route, weather and vehicle statistics of one trip (the columns a dataset row carries)."""
+    from dray.datasets.summary import weather_summary
+
+    stats = dict(route_stats(route) if route_statistics is None else route_statistics)
     stats.update(weather_summary(route, weather.on_grid(route.elevation_m)))
     stats.update({"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
                   "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,

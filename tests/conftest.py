@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -33,3 +35,36 @@ def run_dray(*args: str, cwd: Path | None = None, timeout: float = 300) -> subpr
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "dray"]
     return subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=cwd or ROOT,
                           timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+@contextlib.contextmanager
+def dray_server(*extra: str, startup_s: float = 60.0):
+    """A real ``dray serve`` process on 127.0.0.1 (a free port); yields the port."""
+    import http.client
+
+    from dray.datasets.cluster import free_port
+
+    port = free_port()
+    exe = Path(sys.executable).with_name("dray")
+    proc = subprocess.Popen([str(exe), "serve", "--host", "127.0.0.1", "--port", str(port),
+                             *extra], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + startup_s
+    try:
+        while True:
+            try:
+                c = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+                c.request("GET", "/healthz")
+                if c.getresponse().status == 200:
+                    break
+            except OSError:
+                if time.time() > deadline or proc.poll() is not None:
+                    proc.kill()
+                    pytest.fail(f"server did not start: {proc.stderr.read().decode()[-2000:]}")
+                time.sleep(0.2)
+        yield port
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()

@@ -1,0 +1,537 @@
+"""Spreadsheet exports of a surrogate model: a lookup table with interpolating formulas, and a
+workbook that asks a running ``dray serve`` through ``WEBSERVICE()``.
+
+``dray surrogate export MODEL_DIR --lookup-table OUT.xlsx --grid distance_km=10:390:39 ...``
+predicts every point of a regular grid over the chosen inputs (all other inputs at stated
+defaults) with the model's ONNX session and writes
+
+* ``Trip``: a table where a user types trips (one per row) and formulas interpolate the trip
+  energy multilinearly between the grid points (near-linear in distance, unlike the energy per
+  100 km) (exact at grid points; outside the grid they say so);
+* ``Grid``: every grid point with units: inputs, energy per 100 km, trip energy, the model's
+  interval, and whether every feature lay inside the model's training range;
+* ``Axes``: the grid axes (named ranges ``axis_<input>``), ``Defaults``: the inputs held fixed,
+  the model, its accuracy, and the interpolation error measured at the grid's cell centres.
+
+A grid point's energy per 100 km is the mean prediction over the port's ``N_ROUTES`` typical
+routes of that length (the routes ``GET /v1/energy`` uses) under a uniform ambient temperature
+and the port's annual mean wind; the trip energy is that times the distance.  ``OUT.csv``
+writes the Grid table with the defaults as columns.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import tempfile
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from dray.physics.errors import DrayError, DrayUsageError
+
+from .export import OutOfRangeError, Predictor, load_model
+
+# input -> (unit, meaning, trucks it applies to)
+AXES = {
+    "distance_km": ("km", "trip distance (the port's typical routes of this length)",
+                    ("electric", "diesel")),
+    "payload_kg": ("kg", "payload", ("electric", "diesel")),
+    "temp_c": ("degC", "ambient temperature (uniform; pack and tyres soaked to it)",
+               ("electric", "diesel")),
+    "battery_kwh": ("kWh", "pack nominal energy", ("electric",)),
+    "soc0": ("1", "state of charge at departure", ("electric",)),
+}
+DEFAULT_GRID = {"distance_km": "10,15,20,25,30,40,50,60,70,80,100,120,140,160,180,200,250,300,"
+                               "350,390",
+                "payload_kg": "0:18000:7", "temp_c": "0:35:8"}
+DEFAULT_INPUTS = {"distance_km": 100.0, "payload_kg": 10_000.0, "temp_c": 25.0,
+                  "battery_kwh": None, "soc0": 0.9}
+TRIP_ROWS = 200  # rows of the Trip sheet that carry formulas
+
+
+def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
+    """``name=start:stop:n`` (n points, both ends included), ``name=v1,v2,...`` or
+    ``name=v`` (a single value fixes the input instead of making it an axis)."""
+    out: dict[str, np.ndarray | float] = {}
+    for item in items or [f"{k}={v}" for k, v in DEFAULT_GRID.items()]:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not text.strip():
+            raise DrayUsageError(f"--grid '{item}': expected NAME=START:STOP:N or NAME=V1,V2,...")
+        if name not in AXES:
+            from dray.physics.errors import did_you_mean
+
+            raise DrayUsageError(f"--grid: unknown input '{name}'{did_you_mean(name, list(AXES))}"
+                                 f"; valid: {', '.join(AXES)}")
+        try:
+            if ":" in text:
+                a, b, n = text.split(":")
+                n_pts = int(n)
+                if n_pts < 2 or float(b) <= float(a):
+                    raise DrayUsageError(f"--grid {item}: need START < STOP and N >= 2 points")
+                vals = np.linspace(float(a), float(b), n_pts)
+            else:
+                vals = np.array([float(v) for v in text.split(",")])
+        except ValueError:
+            raise DrayUsageError(f"--grid '{item}': not numbers (expected NAME=START:STOP:N or "
+                                 "NAME=V1,V2,...)") from None
+        if not np.all(np.isfinite(vals)):
+            raise DrayUsageError(f"--grid {item}: values must be finite")
+        if vals.size > 1 and np.any(np.diff(vals) <= 0):
+            raise DrayUsageError(f"--grid {item}: values must increase strictly")
+        if vals.size > 200:
+            raise DrayUsageError(f"--grid {item}: {vals.size} points on one axis; at most 200")
+        out[name] = float(vals[0]) if vals.size == 1 else vals
+    return out
+
+
+@dataclass
+class LookupTable:
+    predictor: Predictor
+    axes: dict[str, np.ndarray]  # in grid order (the last varies fastest)
+    fixed: dict[str, float | str]  # inputs held at their defaults (and port, direction, config)
+    grid: pd.DataFrame  # one row per grid point
+    centre_error: dict[str, float]  # interpolation vs model at cell centres: p95/max rel [%]
+
+    @property
+    def unit(self) -> str:
+        return self.predictor.card["trip_unit"]
+
+    def describe_defaults(self) -> str:
+        parts = []
+        for k, v in self.fixed.items():
+            unit = AXES[k][0] if k in AXES else {"wind_mps": "m/s", "wind_from_deg": "deg"}.get(k, "")
+            parts.append(f"{k}={v:g} {unit}".strip() if isinstance(v, float) else f"{k}={v}")
+        return ", ".join(parts)
+
+
+N_ROUTES = 8  # typical routes per distance (route indices 0..7 of the port's generator)
+
+
+def typical_wind(port) -> tuple[float, float]:
+    """Annual mean wind speed and speed-weighted prevailing direction of a port [m/s, deg]."""
+    v = np.asarray(port.port.monthly_wind_mps, float)
+    th = np.radians(np.asarray(port.port.monthly_wind_from_deg, float))
+    deg = float(np.degrees(np.arctan2((v * np.sin(th)).sum(), (v * np.cos(th)).sum())) % 360.0)
+    return float(v.mean()), round(deg, 1)
+
+
+@lru_cache(maxsize=4096)
+def _typical_route(port_name: str, index: int, distance_km: float, direction: str):
+    from dray.datasets.ports import load_port
+    from dray.datasets.routes import RouteSpec, route_geojson, to_route
+
+    from .features import route_stats
+
+    r = to_route(route_geojson(load_port(port_name), RouteSpec(port_name, index, 0,
+                                                               distance_km), direction))
+    return r, route_stats(r)
+
+
+def typical_trip_stats(port_name: str, distance_km: float, direction: str, temp_c: float,
+                       vehicle, wind_mps: float, wind_from_deg: float) -> list[dict]:
+    """Statistics of the port's N_ROUTES typical routes of one length under uniform weather."""
+    from dray.physics import Weather
+
+    from .features import trip_stats
+
+    wx = Weather(temp_c=temp_c, wind_mps=wind_mps, wind_from_deg=wind_from_deg)
+    out = []
+    for i in range(N_ROUTES):
+        r, rs = _typical_route(port_name, i, float(distance_km), direction)
+        out.append(trip_stats(r, wx, vehicle, rs))
+    return out
+
+
+def _features(predictor: Predictor, points: pd.DataFrame, fixed: dict) -> pd.DataFrame:
+    """Feature rows of grid points (N_ROUTES consecutive rows per point)."""
+    from dray.physics import make_vehicle
+
+    from .features import from_stats
+
+    truck = predictor.card["truck"]
+    ev = truck == "electric"
+    base: dict[tuple, list[dict]] = {}
+    rows = []
+    for p in points.itertuples(index=False):
+        veh = make_vehicle(truck, config=str(fixed["config"]), payload_kg=float(p.payload_kg),
+                           battery_kwh=float(p.battery_kwh) if ev else None,
+                           soc0=float(p.soc0) if ev else None)
+        key = (float(p.distance_km), float(p.temp_c))
+        if key not in base:  # route and weather statistics do not depend on the vehicle
+            base[key] = typical_trip_stats(str(fixed["port"]), key[0], str(fixed["direction"]),
+                                           key[1], veh, float(fixed["wind_mps"]),
+                                           float(fixed["wind_from_deg"]))
+        for st in base[key]:
+            st = dict(st)
+            st.update({"gross_mass_kg": veh.gross_mass_kg, "config": veh.config,
+                       "battery_kwh": veh.battery_kwh if ev else np.nan,
+                       "soc0": veh.soc0 if ev else np.nan})
+            rows.append(st)
+    return from_stats(pd.DataFrame(rows), truck)
+
+
+def _mean_per_route(values: np.ndarray) -> np.ndarray:
+    return values.reshape(-1, N_ROUTES).mean(axis=1)
+
+
+def _points(axes: dict[str, np.ndarray], fixed: dict) -> pd.DataFrame:
+    names = list(axes)
+    combos = list(itertools.product(*[axes[n] for n in names]))
+    df = pd.DataFrame(combos, columns=names, dtype=float)
+    for k in ("distance_km", "payload_kg", "temp_c", "battery_kwh", "soc0"):
+        if k not in df:
+            v = fixed.get(k)
+            df[k] = np.nan if v is None else float(v)
+    return df
+
+
+def _interpolate(axes: dict[str, np.ndarray], values: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Multilinear interpolation of ``values`` (grid order) at points ``x`` [m, n_axes], with the
+    same index/fraction arithmetic as the workbook's formulas."""
+    grids = list(axes.values())
+    shape = [len(g) for g in grids]
+    v = values.reshape(shape)
+    out = np.zeros(len(x))
+    idx, frac = [], []
+    for k, g in enumerate(grids):
+        i = np.clip(np.searchsorted(g, x[:, k], side="right") - 1, 0, len(g) - 2)
+        idx.append(i)
+        frac.append((x[:, k] - g[i]) / (g[i + 1] - g[i]))
+    for corner in itertools.product((0, 1), repeat=len(grids)):
+        w = np.ones(len(x))
+        for k, c in enumerate(corner):
+            w = w * (frac[k] if c else 1.0 - frac[k])
+        out += v[tuple(idx[k] + c for k, c in enumerate(corner))] * w
+    return out
+
+
+def build_lookup(model: str | Path | None = None, truck: str = "electric",
+                 model_name: str | None = None, grid: dict | None = None,
+                 port: str = "savannah", direction: str = "outbound", config: str = "container",
+                 defaults: dict | None = None, strict: bool = False) -> LookupTable:
+    """Predict every grid point (and every cell centre, to measure the interpolation error)."""
+    from dray.physics.errors import check_choice
+
+    check_choice("direction", direction, ("outbound", "inbound"))
+    check_choice("port", port, ("savannah", "houston", "seattle_tacoma"))
+    predictor = load_model(model, truck, model_name)
+    truck = predictor.card["truck"]
+    spec = parse_grid(None) if grid is None else grid
+    given = dict(DEFAULT_INPUTS, **(defaults or {}))
+    axes: dict[str, np.ndarray] = {}
+    for name, v in spec.items():
+        if truck not in AXES[name][2]:
+            raise DrayUsageError(f"--grid {name}: applies to the electric truck only")
+        if isinstance(v, float):
+            given[name] = v
+        else:
+            axes[name] = v
+    if not axes:
+        raise DrayUsageError("--grid: give at least one input with two or more values")
+    from dray.datasets.ports import load_port
+
+    wind, wind_from = typical_wind(load_port(port))
+    fixed: dict[str, float | str] = {"port": port, "direction": direction, "config": config,
+                                     "wind_mps": wind, "wind_from_deg": wind_from}
+    for k, v in given.items():
+        if k in axes or truck not in AXES[k][2]:
+            continue
+        if k == "battery_kwh" and v is None:
+            from dray.physics import load_truck
+
+            v = load_truck("electric").battery.default_size_kwh
+        fixed[k] = float(v)
+    points = _points(axes, fixed)
+    X = _features(predictor, points, fixed)
+    inside_rows = predictor.in_range(X)
+    if strict and not inside_rows.all():
+        bad = int(np.flatnonzero(~inside_rows)[0])
+        msg = predictor.check_ranges(X.iloc[[bad]])
+        raise OutOfRangeError(f"grid point {_point_text(points.iloc[bad // N_ROUTES], axes)}: "
+                              f"{msg[0]} (--strict refuses extrapolation)")
+    dist = points["distance_km"].to_numpy(float)
+    per = _mean_per_route(predictor.predict_per_100km_rowwise(X))
+    g = points[list(axes)].copy()
+    unit = predictor.card["trip_unit"]
+    g[f"per_100km_{unit}"] = per
+    g[f"energy_{unit}"] = per * dist / 100.0
+    iv = predictor.card["interval"]
+    g[f"interval_low_{unit}"] = g[f"energy_{unit}"] * (1.0 + iv["rel_low"])
+    g[f"interval_high_{unit}"] = g[f"energy_{unit}"] * (1.0 + iv["rel_high"])
+    g["in_training_range"] = inside_rows.reshape(-1, N_ROUTES).all(axis=1)
+    # interpolation error at the cell centres (the worst place between grid points)
+    mids = {k: 0.5 * (a[1:] + a[:-1]) for k, a in axes.items()}
+    mpoints = _points(mids, fixed)
+    truth = _mean_per_route(predictor.predict_per_100km_rowwise(_features(predictor, mpoints,
+                                                                             fixed)))
+    interp = _interpolate(axes, g[f"energy_{unit}"].to_numpy(), mpoints[list(axes)].to_numpy(float))
+    err = np.abs(interp / (truth * mpoints["distance_km"].to_numpy(float) / 100.0) - 1.0) * 100.0
+    return LookupTable(predictor, axes, fixed, g.reset_index(drop=True),
+                       {"p95_pct": float(np.percentile(err, 95)), "max_pct": float(err.max()),
+                        "n": int(err.size)})
+
+
+def _point_text(row, axes) -> str:
+    return ", ".join(f"{k}={row[k]:g}" for k in axes)
+
+
+def _atomic_write(out: Path, write) -> None:
+    out = Path(out)
+    if not out.parent.is_dir():
+        raise DrayError(f"output folder {out.parent} does not exist")
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=out.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_csv(table: LookupTable, out: Path) -> None:
+    df = table.grid.copy()
+    for k, v in table.fixed.items():
+        df[k] = v
+    df["model"] = table.predictor.name
+    _atomic_write(out, lambda p: df.to_csv(p, index=False, float_format="%.17g"))
+
+
+def _col(i: int) -> str:
+    from openpyxl.utils import get_column_letter
+
+    return get_column_letter(i)
+
+
+@contextlib.contextmanager
+def _round_trip_numbers():
+    """openpyxl writes numbers as '%.16g', which loses the last bit of some doubles; write the
+    shortest representation that reads back to the same double (what Excel itself writes)."""
+    import math
+
+    from openpyxl.cell import _writer
+
+    original = _writer.safe_string
+
+    def exact(value):
+        if isinstance(value, float) and math.isfinite(value):
+            return repr(value)
+        return original(value)
+
+    _writer.safe_string = exact
+    try:
+        yield
+    finally:
+        _writer.safe_string = original
+
+
+def _save(wb, path: Path) -> None:
+    with _round_trip_numbers():
+        wb.save(path)
+
+
+def write_xlsx(table: LookupTable, out: Path) -> None:
+    from openpyxl import Workbook
+    from openpyxl.styles import Font, PatternFill
+    from openpyxl.workbook.defined_name import DefinedName
+
+    card = table.predictor.card
+    unit = table.unit
+    axes = table.axes
+    names = list(axes)
+    wb = Workbook()
+    bold = Font(bold=True)
+    inp = PatternFill("solid", fgColor="FFF2CC")
+
+    # Axes
+    ax = wb.active
+    ax.title = "Trip"
+    trip = ax
+    ax = wb.create_sheet("Axes")
+    for j, n in enumerate(names, start=1):
+        ax.cell(1, j, f"{n} [{AXES[n][0]}]").font = bold
+        for i, v in enumerate(axes[n], start=2):
+            ax.cell(i, j, float(v))
+        ref = f"Axes!${_col(j)}$2:${_col(j)}${len(axes[n]) + 1}"
+        wb.defined_names[f"axis_{n}"] = DefinedName(f"axis_{n}", attr_text=ref)
+
+    # Grid
+    gs = wb.create_sheet("Grid")
+    cols = list(table.grid.columns)
+    heads = {f"per_100km_{unit}": f"per 100 km [{unit}/100 km]", f"energy_{unit}":
+             f"trip energy [{unit}]", f"interval_low_{unit}": f"interval low [{unit}]",
+             f"interval_high_{unit}": f"interval high [{unit}]",
+             "in_training_range": "all features inside the training range"}
+    for j, c in enumerate(cols, start=1):
+        gs.cell(1, j, heads.get(c, f"{c} [{AXES[c][0]}]" if c in AXES else c)).font = bold
+    for i, row in enumerate(table.grid.itertuples(index=False), start=2):
+        for j, v in enumerate(row, start=1):
+            gs.cell(i, j, bool(v) if isinstance(v, (bool, np.bool_)) else float(v))
+    e_col = _col(cols.index(f"energy_{unit}") + 1)
+    wb.defined_names["grid_energy"] = DefinedName(
+        "grid_energy", attr_text=f"Grid!${e_col}$2:${e_col}${len(table.grid) + 1}")
+
+    # Defaults and model
+    ds = wb.create_sheet("Defaults")
+    ds.append(["input held fixed", "value", "unit", "meaning"])
+    for c in ds[1]:
+        c.font = bold
+    for k, v in table.fixed.items():
+        meaning = {"port": "the port whose typical routes are used",
+                   "direction": "outbound from the port or inbound to it",
+                   "config": "container, bobtail or flatbed",
+                   "wind_mps": "the port's annual mean wind speed",
+                   "wind_from_deg": "the port's prevailing wind direction (speed-weighted)"
+                   }.get(k, AXES.get(k, ("", ""))[1])
+        ds.append([k, v, AXES[k][0] if k in AXES else {"wind_mps": "m/s", "wind_from_deg":
+                                                        "deg"}.get(k, ""), meaning])
+    ds.append([])
+    iv = card["interval"]
+    m = card["metrics"]
+    info = [("model", card["name"]), ("truck", card["truck"]), ("family", card["family"]),
+            ("onnx_sha256", card["onnx_sha256"]), ("dray version", card["version"]),
+            ("target", f"{card['target']} [{card['target_unit']}]"),
+            ("interval level", iv["level"]), ("interval_rel_low", iv["rel_low"]),
+            ("interval_rel_high", iv["rel_high"])]
+    for key in ("holdout", "route_split"):
+        if key in m:
+            info += [(f"model MAPE on {key} [%]", m[key]["mape"]),
+                     (f"model P95 error on {key} [%]", m[key]["p95_ape"])]
+    info += [("interpolation error at cell centres, P95 [%]", table.centre_error["p95_pct"]),
+             ("interpolation error at cell centres, max [%]", table.centre_error["max_pct"]),
+             ("grid points outside the training range", int((~table.grid.in_training_range)
+                                                             .sum()))]
+    start = ds.max_row + 1
+    for i, (k, v) in enumerate(info):
+        ds.cell(start + i, 1, k).font = bold
+        ds.cell(start + i, 2, v)
+        if k.startswith("interval_rel"):
+            wb.defined_names[k] = DefinedName(k, attr_text=f"Defaults!$B${start + i}")
+    for col, w in (("A", 46), ("B", 24), ("D", 60)):
+        ds.column_dimensions[col].width = w
+
+    # Trip sheet: inputs, results, helpers
+    n = len(names)
+    trip["A1"] = (f"dray lookup: {card['truck']} truck trip energy from model {card['name']}; "
+                  f"type trips in the yellow columns (one per row)")
+    trip["A1"].font = bold
+    trip["A2"] = ("Trip energy is interpolated (multilinear) between the grid points of sheet "
+                  "Grid; "
+                  "other inputs are held at sheet Defaults: " + table.describe_defaults())
+    hdr = 4
+    labels = [f"{k} [{AXES[k][0]}]" for k in names] + [
+        f"energy [{unit}]", f"per 100 km [{unit}/100 km]",
+        f"{iv['level'] * 100:.0f} % interval low [{unit}]",
+        f"{iv['level'] * 100:.0f} % interval high [{unit}]", "status"]
+    c_energy, c_per, c_lo, c_hi, c_status = range(n + 1, n + 6)
+    c_idx = [n + 7 + k for k in range(n)]
+    c_frac = [n + 7 + n + k for k in range(n)]
+    c_base = n + 7 + 2 * n
+    labels += [""] + [f"index {k}" for k in names] + [f"fraction {k}" for k in names] + ["row"]
+    for j, lab in enumerate(labels, start=1):
+        trip.cell(hdr, j, lab).font = bold
+    trip.cell(hdr - 1, c_idx[0], "interpolation helpers").font = bold
+    strides = [int(np.prod([len(axes[m2]) for m2 in names[k + 1:]])) for k in range(n)]
+    dist_ref = None
+    for r in range(hdr + 1, hdr + 1 + TRIP_ROWS):
+        refs = [f"${_col(j + 1)}{r}" for j in range(n)]
+        for j in range(n):
+            trip.cell(r, j + 1).fill = inp
+        rng = f"{_col(1)}{r}:{_col(n)}{r}"
+        outside = ",".join(f"{x}<MIN(axis_{k}),{x}>MAX(axis_{k})" for x, k in zip(refs, names, strict=True))
+        st = f"${_col(c_status)}{r}"
+        trip.cell(r, c_status, f'=IF(COUNT({rng})=0,"",IF(COUNT({rng})<{n},"give every input",'
+                               f'IF(OR({outside}),"outside the grid (see sheet Axes)","ok")))')
+        for k, name in enumerate(names):
+            ic = f"${_col(c_idx[k])}{r}"
+            trip.cell(r, c_idx[k], f'=IF({st}<>"ok","",MIN(MATCH({refs[k]},axis_{name},1),'
+                                   f'{len(axes[name]) - 1}))')
+            trip.cell(r, c_frac[k], f'=IF({st}<>"ok","",({refs[k]}-INDEX(axis_{name},{ic}))/'
+                                    f'(INDEX(axis_{name},{ic}+1)-INDEX(axis_{name},{ic})))')
+        base = "+".join(f"(${_col(c_idx[k])}{r}-1)*{strides[k]}" for k in range(n))
+        trip.cell(r, c_base, f'=IF({st}<>"ok","",1+{base})')
+        terms = []
+        for corner in itertools.product((0, 1), repeat=n):
+            off = sum(c * s for c, s in zip(corner, strides, strict=True))
+            w = "*".join(f"${_col(c_frac[k])}{r}" if c else f"(1-${_col(c_frac[k])}{r})"
+                         for k, c in enumerate(corner))
+            terms.append(f"INDEX(grid_energy,${_col(c_base)}{r}+{off})*{w}")
+        trip.cell(r, c_energy, f'=IF({st}<>"ok","",{"+".join(terms)})')
+        if "distance_km" in names:
+            dist_ref = refs[names.index("distance_km")]
+        else:
+            dist_ref = str(float(table.fixed["distance_km"]))
+        ec = f"${_col(c_energy)}{r}"
+        trip.cell(r, c_per, f'=IF({st}<>"ok","",{ec}*100/{dist_ref})')
+        trip.cell(r, c_lo, f'=IF({st}<>"ok","",{ec}*(1+interval_rel_low))')
+        trip.cell(r, c_hi, f'=IF({st}<>"ok","",{ec}*(1+interval_rel_high))')
+    # one example trip in the middle of the grid
+    for j, k in enumerate(names, start=1):
+        a = axes[k]
+        trip.cell(hdr + 1, j, float(round(0.5 * (a[0] + a[-1]), 6)))
+    for j in range(1, c_status + 1):
+        trip.column_dimensions[_col(j)].width = 18
+    trip.column_dimensions[_col(c_status)].width = 30
+    trip.freeze_panes = trip.cell(hdr + 1, 1)
+    _atomic_write(out, lambda p: _save(wb, p))
+
+
+def write_lookup(table: LookupTable, out: Path) -> None:
+    suffix = Path(out).suffix.lower()
+    if suffix == ".csv":
+        write_csv(table, out)
+    elif suffix == ".xlsx":
+        write_xlsx(table, out)
+    else:
+        raise DrayUsageError(f"--lookup-table {out}: the file must end in .xlsx or .csv")
+
+
+def write_service_workbook(out: Path, url: str = "http://127.0.0.1:8000",
+                           truck: str = "electric") -> None:
+    """A workbook whose formulas ask a running ``dray serve`` for each trip via WEBSERVICE()."""
+    from openpyxl import Workbook
+    from openpyxl.styles import Font, PatternFill
+
+    from dray.physics.errors import check_choice
+
+    check_choice("truck", truck, ("electric", "diesel"))
+    if not url.startswith(("http://", "https://")):
+        raise DrayUsageError(f"--url {url}: expected http://HOST:PORT")
+    wb = Workbook()
+    ws = wb.active
+    ws.title = "Trips"
+    bold = Font(bold=True)
+    inp = PatternFill("solid", fgColor="FFF2CC")
+    unit = "kWh" if truck == "electric" else "L"
+    ws["A1"], ws["B1"] = "service URL", url.rstrip("/")
+    ws["A2"], ws["B2"] = "truck", truck
+    ws["A1"].font = ws["A2"].font = bold
+    ws["B1"].fill = ws["B2"].fill = inp
+    ws["D1"] = ("Each row asks GET /v1/energy of a running 'dray serve' (WEBSERVICE: Excel for "
+                "Windows, LibreOffice Calc). Numbers in the URL use the spreadsheet's decimal "
+                "separator; use a locale with '.' decimals.")
+    head = ["port", "distance_km [km]", "payload_kg [kg]", "temp_c [degC]", "direction",
+            f"energy [{unit}]", "request URL"]
+    for j, h in enumerate(head, start=1):
+        ws.cell(4, j, h).font = bold
+    examples = [("savannah", 40, 12000, 10, "outbound"), ("houston", 120, 8000, 30, "inbound"),
+                ("seattle_tacoma", 250, 15000, 0, "outbound")]
+    for r in range(5, 5 + 50):
+        if r - 5 < len(examples):
+            for j, v in enumerate(examples[r - 5], start=1):
+                ws.cell(r, j, v)
+        for j in range(1, 6):
+            ws.cell(r, j).fill = inp
+        url_f = (f'$B$1&"/v1/energy?truck="&$B$2&"&port="&A{r}&"&distance_km="&B{r}'
+                 f'&"&payload_kg="&C{r}&"&temp_c="&D{r}&"&direction="&E{r}')
+        ws.cell(r, 7, f'=IF(B{r}="","",{url_f})')
+        ws.cell(r, 6, f'=IF(B{r}="","",_xlfn.NUMBERVALUE(_xlfn.WEBSERVICE(G{r}),"."))')
+    for j, w in enumerate((16, 16, 16, 14, 12, 14, 110), start=1):
+        ws.column_dimensions[_col(j)].width = w
+    _atomic_write(out, lambda p: wb.save(p))
