@@ -13,6 +13,7 @@ import warnings
 import typer
 
 from dray.cli.dataset_cmds import dataset_app
+from dray.cli.fleet_cmds import fleet_cmd
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
 from dray.cli.surrogate_cmds import predict_cmd, serve_cmd, surrogate_app
 
@@ -31,6 +32,7 @@ app.add_typer(dataset_app)
 app.add_typer(surrogate_app)
 app.command("predict")(predict_cmd)
 app.command("serve")(serve_cmd)
+app.command("fleet")(fleet_cmd)
 
 
 @app.callback(invoke_without_command=True)

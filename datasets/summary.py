@@ -61,19 +61,23 @@ def route_summary(route: Route) -> dict[str, float]:
     }
 
 
-def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict[str, float]:
-    """Distance-weighted weather statistics; ``grid`` is ``Weather.on_grid`` output."""
+def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict:
+    """Distance-weighted weather statistics; ``grid`` is ``Weather.on_grid`` output (floats), or
+    such arrays with a leading axis of days (arrays of one value per day)."""
     ds = np.diff(route.distance_m)
     w = np.concatenate([[0.0], ds]) + np.concatenate([ds, [0.0]])
     w = w / w.sum()
     t_c = grid["temp_k"] - 273.15
     head = grid["wind_mps"] * np.cos(grid["wind_from_rad"] - route.heading_rad)
-    return {
-        "temp_mean_c": float(np.sum(w * t_c)),
-        "temp_min_c": float(t_c.min()),
-        "temp_max_c": float(t_c.max()),
-        "temp_start_c": float(t_c[0]),  # the pack and tyres start soaked to this
-        "air_density_mean_kgm3": float(np.sum(w * grid["rho_kgm3"])),
-        "wind_mps": float(np.sum(w * grid["wind_mps"])),
-        "headwind_mean_mps": float(np.sum(w * head)),
+    out = {
+        "temp_mean_c": np.sum(w * t_c, axis=-1),
+        "temp_min_c": t_c.min(axis=-1),
+        "temp_max_c": t_c.max(axis=-1),
+        "temp_start_c": t_c[..., 0],  # the pack and tyres start soaked to this
+        "air_density_mean_kgm3": np.sum(w * grid["rho_kgm3"], axis=-1),
+        "wind_mps": np.sum(w * grid["wind_mps"], axis=-1),
+        "headwind_mean_mps": np.sum(w * head, axis=-1),
     }
+    if t_c.ndim == 1:
+        return {k: float(v) for k, v in out.items()}
+    return out

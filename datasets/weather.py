@@ -105,20 +105,62 @@ def trip_day(port: Port, route: Route, direction: str, month: int, day_type: str
     """Weather of a trip on the representative ``day_type`` of ``month``."""
     if day_type not in DAY_TYPES:
         raise ScenarioError(f"unknown day type '{day_type}'; valid: {', '.join(DAY_TYPES)}")
+    temps = _route_month(port, route, direction, month, seed, route_key, places)
+    d = representative_days(temps)[day_type]
+    return _day(port, route, month, seed, route_key, places, temps, d, day_type)
+
+
+def any_day(port: Port, route: Route, direction: str, month: int, day: int, seed: int,
+            route_key: int, places: np.ndarray) -> TripDay:
+    """Weather of a trip on day ``day`` (1-based) of the synthetic ``month``."""
+    temps = _route_month(port, route, direction, month, seed, route_key, places)
+    if not 1 <= day <= temps.shape[0]:
+        raise ScenarioError(f"day = {day} is outside the valid range 1..{temps.shape[0]}")
+    return _day(port, route, month, seed, route_key, places, temps, day - 1, "sampled")
+
+
+def _route_month(port, route, direction, month, seed, route_key, places) -> np.ndarray:
     s = route.distance_m
     inland = s if direction == "outbound" else route.length_m - s
-    temps = place_temps_c(port, route, inland, places, month, seed, route_key)
-    days = representative_days(temps)
-    d = days[day_type]
-    rms = float(np.sqrt(np.mean((temps[d] + 273.15) ** 2)))
-    temp_grid = np.interp(s, s[places], temps[d])
+    return place_temps_c(port, route, inland, places, month, seed, route_key)
+
+
+def _day_wind(port: Port, month: int, seed: int, route_key: int, d: int) -> tuple[float, float]:
     rng = np.random.default_rng([seed, PORTS.index(port.name), month, route_key, d, 5])
     wind = float(port.port.monthly_wind_mps[month - 1]) * float(np.exp(rng.normal(-0.06, 0.35)))
     wfrom = (float(port.port.monthly_wind_from_deg[month - 1]) + rng.normal(0.0, 40.0)) % 360.0
-    wx = Weather(temp_c=temp_grid, wind_mps=min(wind, 25.0), wind_from_deg=wfrom,
+    return min(wind, 25.0), wfrom
+
+
+def _day(port, route, month, seed, route_key, places, temps, d, day_type) -> TripDay:
+    s = route.distance_m
+    rms = float(np.sqrt(np.mean((temps[d] + 273.15) ** 2)))
+    temp_grid = np.interp(s, s[places], temps[d])
+    wind, wfrom = _day_wind(port, month, seed, route_key, d)
+    wx = Weather(temp_c=temp_grid, wind_mps=wind, wind_from_deg=wfrom,
                  relative_humidity=port.port.humidity)
     return TripDay(day=d + 1, day_type=day_type, representative_temp_k=rms,
                    place_temps_c=temps[d], weather=wx)
+
+
+def month_weather_grids(port: Port, route: Route, direction: str, month: int, seed: int,
+                        route_key: int, places: np.ndarray) -> dict[str, np.ndarray]:
+    """Every day of the synthetic month at once: ``Weather.on_grid`` arrays with a leading day
+    axis (for :func:`dray.datasets.summary.weather_summary`); day ``d`` equals
+    ``any_day(..., d + 1, ...).weather.on_grid(route.elevation_m)``."""
+    from dray.physics.road import T0_K, air_density, pressure_at_elevation
+
+    s = route.distance_m
+    temps = _route_month(port, route, direction, month, seed, route_key, places)
+    n_days = temps.shape[0]
+    temp_k = np.stack([np.interp(s, s[places], temps[d]) for d in range(n_days)]) + T0_K
+    p = np.asarray(pressure_at_elevation(route.elevation_m, Weather().sea_level_pressure_pa),
+                   float) * np.ones(s.size)
+    rho = np.asarray(air_density(temp_k, p[None, :], port.port.humidity), float)
+    winds = [_day_wind(port, month, seed, route_key, d) for d in range(n_days)]
+    wind = np.array([w for w, _ in winds])[:, None] * np.ones(s.size)
+    wfrom = np.radians(np.array([f for _, f in winds]))[:, None] * np.ones(s.size)
+    return {"temp_k": temp_k, "rho_kgm3": rho, "wind_mps": wind, "wind_from_rad": wfrom}
 
 
 def read_weather_csv(path: str | Path, route: Route) -> Weather:

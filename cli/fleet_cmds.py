@@ -1,0 +1,68 @@
+"""``dray fleet``: a year of fleet itineraries, every trip predicted by the surrogate."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def fleet_cmd(
+    port: Annotated[str, typer.Option(help="savannah, houston or seattle_tacoma.")] = "savannah",
+    trucks: Annotated[int, typer.Option(help="Number of trucks.")] = 40,
+    annual_miles: Annotated[float, typer.Option(help="Miles per truck and year.")] = 60_000.0,
+    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric; default "
+                                                           "the truck's).")] = None,
+    soc0: Annotated[float, typer.Option(help="State of charge leaving the depot.")] = 0.9,
+    reserve_soc: Annotated[float, typer.Option(help="State of charge kept in reserve.")] = 0.1,
+    payload_dist: Annotated[str, typer.Option(help="uniform:LO:HI, normal:MEAN:SD, fixed:KG or "
+                                                   "mix:SHARE_EMPTY:LO:HI [kg].")] =
+        "uniform:0:18000",
+    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    price_kwh: Annotated[float, typer.Option(help="Electricity price per kWh at the charger.")] =
+        0.20,
+    price_l: Annotated[float, typer.Option(help="Diesel price per litre.")] = 1.00,
+    charger_efficiency: Annotated[float, typer.Option(help="Grid-to-pack efficiency.")] = 0.92,
+    routes: Annotated[int, typer.Option(help="Routes in the port's pool.")] = 24,
+    seed: Annotated[int, typer.Option(help="Seed of routes, weather and itineraries.")] = 0,
+    model: Annotated[Path | None, typer.Option(help="Model folder (default: the shipped "
+                                                    "models).")] = None,
+    check: Annotated[int, typer.Option(help="Also simulate this many sampled trips with the "
+                                            "full simulator.")] = 0,
+    out: Annotated[Path | None, typer.Option(help="Write trips.parquet, monthly tables, plots "
+                                                  "and summary here.")] = None,
+) -> None:
+    """Monthly energy and cost per truck and for the fleet, and trips one charge cannot cover."""
+    import time
+
+    from dray.physics.errors import DrayError
+    from dray.surrogate.fleet import (
+        FleetSpec,
+        check_against_physics,
+        run_fleet,
+        summarize,
+        summary_markdown,
+        write_outputs,
+    )
+
+    if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one")
+    t0 = time.perf_counter()
+    spec = FleetSpec(port=port, trucks=trucks, annual_miles=annual_miles, truck=truck,
+                     battery_kwh=battery_kwh, soc0=soc0, reserve_soc=reserve_soc,
+                     payload_dist=payload_dist, config=config, price_kwh=price_kwh,
+                     price_l=price_l, charger_efficiency=charger_efficiency, routes=routes,
+                     seed=seed)
+    res = run_fleet(spec, model=model)
+    el = time.perf_counter() - t0
+    chk = check_against_physics(res, check) if check > 0 else None
+    s = summarize(res, chk)
+    typer.echo(summary_markdown(res, s))
+    print(f"dray: {s['trips']:,} trips of {trucks} trucks x 12 months predicted in {el:.1f} s",
+          file=sys.stderr)
+    if out is not None:
+        files = write_outputs(res, out, chk)
+        print(f"dray: wrote {', '.join(f.name for f in files)} to {out}", file=sys.stderr)

@@ -1,0 +1,371 @@
+"""Fleet-month energy: a year of drayage itineraries for a fleet, every trip by the surrogate.
+
+``dray fleet --port P --trucks N --annual-miles 60000`` builds, per truck and month, an
+itinerary of round trips (out from the port on one of its routes and back the same road) drawn
+from the port's route pool until the month's share of the annual mileage is reached; each trip
+gets the weather of its day in the port's synthetic month (the same weather model as the
+datasets: temperatures over the route's places, ISA density, daily wind) and a payload from
+``--payload-dist``.  Every trip is predicted by the surrogate in one batch, then summed to
+monthly energy and cost per truck (with the distribution over trucks) and for the fleet, and
+for the electric truck the trips and days that one charge would not cover.
+
+A trip is *not covered on one charge* when its predicted pack energy exceeds the usable energy
+``battery_kwh x (soc0 - reserve_soc)`` (a truck leaving the depot charged to ``soc0`` and keeping
+a reserve); a day is not covered when the sum of its trips exceeds it (such a day needs an
+opportunity charge).  Electricity cost counts the charger's losses (``--charger-efficiency``).
+"""
+
+from __future__ import annotations
+
+import calendar
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from dray.physics.errors import DrayUsageError, check_choice, check_range
+
+KM_PER_MILE = 1.609344
+YEAR = 2023  # the synthetic months' calendar (day counts)
+
+
+@dataclass(frozen=True)
+class FleetSpec:
+    port: str = "savannah"
+    trucks: int = 40
+    annual_miles: float = 60_000.0
+    truck: str = "electric"
+    battery_kwh: float | None = None
+    soc0: float = 0.9
+    reserve_soc: float = 0.1
+    payload_dist: str = "uniform:0:18000"
+    config: str = "container"
+    price_kwh: float = 0.20
+    price_l: float = 1.00
+    charger_efficiency: float = 0.92
+    routes: int = 24
+    distance_km: tuple[float, float] = (5.0, 250.0)
+    seed: int = 0
+    months: tuple[int, ...] = field(default_factory=lambda: tuple(range(1, 13)))
+
+    def validate(self) -> None:
+        check_choice("port", self.port, ("savannah", "houston", "seattle_tacoma"), DrayUsageError)
+        check_choice("truck", self.truck, ("electric", "diesel"), DrayUsageError)
+        check_range("--trucks", self.trucks, 1, 10_000, error=DrayUsageError)
+        check_range("--annual-miles", self.annual_miles, 1_000.0, 250_000.0, "mi",
+                    DrayUsageError)
+        check_range("--soc0", self.soc0, 0.1, 1.0, error=DrayUsageError)
+        check_range("--reserve-soc", self.reserve_soc, 0.0, self.soc0 - 0.05, error=DrayUsageError)
+        check_range("--price-kwh", self.price_kwh, 0.0, 10.0, "per kWh", DrayUsageError)
+        check_range("--price-l", self.price_l, 0.0, 20.0, "per L", DrayUsageError)
+        check_range("--charger-efficiency", self.charger_efficiency, 0.5, 1.0,
+                    error=DrayUsageError)
+        check_range("--routes", self.routes, 1, 400, error=DrayUsageError)
+        for m in self.months:
+            check_range("month", m, 1, 12, error=DrayUsageError)
+        if self.truck == "diesel" and self.battery_kwh is not None:
+            raise DrayUsageError("--battery-kwh applies to the electric truck only")
+        parse_payload_dist(self.payload_dist)
+
+
+def parse_payload_dist(text: str):
+    """``uniform:LO:HI``, ``normal:MEAN:SD`` (clipped to what the truck may carry),
+    ``fixed:KG`` or ``mix:SHARE_EMPTY:LO:HI`` (empty with probability SHARE_EMPTY, else uniform)."""
+    kind, _, rest = text.partition(":")
+    try:
+        args = [float(a) for a in rest.split(":")] if rest else []
+    except ValueError:
+        args = None
+    shapes = {"uniform": 2, "normal": 2, "fixed": 1, "mix": 3}
+    if kind not in shapes or args is None or len(args) != shapes[kind]:
+        raise DrayUsageError(f"--payload-dist '{text}': expected uniform:LO:HI, normal:MEAN:SD, "
+                             "fixed:KG or mix:SHARE_EMPTY:LO:HI (kg)")
+    if kind == "uniform" and not 0 <= args[0] <= args[1]:
+        raise DrayUsageError(f"--payload-dist '{text}': need 0 <= LO <= HI")
+    if kind == "normal" and args[1] < 0:
+        raise DrayUsageError(f"--payload-dist '{text}': SD must be >= 0")
+    if kind == "fixed" and args[0] < 0:
+        raise DrayUsageError(f"--payload-dist '{text}': payload must be >= 0 kg")
+    if kind == "mix" and not (0 <= args[0] <= 1 and 0 <= args[1] <= args[2]):
+        raise DrayUsageError(f"--payload-dist '{text}': need 0 <= SHARE_EMPTY <= 1, 0 <= LO <= HI")
+
+    def draw(rng: np.random.Generator, n: int) -> np.ndarray:
+        if kind == "uniform":
+            return rng.uniform(args[0], args[1], n)
+        if kind == "normal":
+            return rng.normal(args[0], args[1], n)
+        if kind == "fixed":
+            return np.full(n, args[0])
+        empty = rng.random(n) < args[0]
+        return np.where(empty, 0.0, rng.uniform(args[1], args[2], n))
+
+    return draw
+
+
+@lru_cache(maxsize=8)
+def _pool(port_name: str, n: int, lo: float, hi: float, seed: int):
+    """The port's route pool: (route, route statistics, major places) per index and direction."""
+    from dray.datasets.ports import load_port
+    from dray.datasets.routes import RouteSpec, major_places, route_distance_km, route_geojson, to_route
+
+    from .features import route_stats
+
+    port = load_port(port_name)
+    out = []
+    for i in range(n):
+        spec = RouteSpec(port_name, i, seed, route_distance_km(port_name, i, seed, lo, hi))
+        both = {}
+        for direction in ("outbound", "inbound"):
+            r = to_route(route_geojson(port, spec, direction))
+            both[direction] = (r, route_stats(r), major_places(r))
+        out.append((spec, both))
+    return port, out
+
+
+def itineraries(spec: FleetSpec) -> pd.DataFrame:
+    """One row per trip: truck, month, day, route index, direction, distance, payload."""
+    port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+    draw = parse_payload_dist(spec.payload_dist)
+    rng = np.random.default_rng([spec.seed, 77])
+    lengths = np.array([b["outbound"][1]["route_distance_km"] for _, b in pool])
+    annual_km = spec.annual_miles * KM_PER_MILE
+    rows = []
+    for truck in range(spec.trucks):
+        for month in spec.months:
+            days = calendar.monthrange(YEAR, month)[1]
+            target = annual_km * days / (366 if calendar.isleap(YEAR) else 365)
+            km = 0.0
+            while km < target:
+                i = int(rng.integers(len(pool)))
+                day = min(days, 1 + int(km / target * days))
+                for direction in ("outbound", "inbound"):
+                    rows.append((truck + 1, month, day, i, direction, lengths[i]))
+                km += 2.0 * lengths[i]
+    df = pd.DataFrame(rows, columns=["truck", "month", "day", "route", "direction",
+                                     "distance_km"])
+    df["payload_kg"] = draw(rng, len(df))
+    return df
+
+
+def _vehicle_limits(spec: FleetSpec):
+    """The empty vehicle and the largest legal payload [kg]."""
+    from dray.physics import make_vehicle
+    from dray.physics.simulate import gross_mass_limit_kg
+
+    kw = {"battery_kwh": spec.battery_kwh, "soc0": spec.soc0} if spec.truck == "electric" else {}
+    empty = make_vehicle(spec.truck, config=spec.config, payload_kg=0.0, **kw)
+    return empty, gross_mass_limit_kg(spec.truck) - empty.gross_mass_kg
+
+
+def trip_features(spec: FleetSpec, trips: pd.DataFrame) -> pd.DataFrame:
+    """Feature rows of every trip (route statistics per route, weather per route-month-day)."""
+    from dray.datasets.summary import weather_summary
+    from dray.datasets.weather import month_weather_grids
+
+    from .features import from_stats
+
+    port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+    empty, top = _vehicle_limits(spec)
+    stats = []
+    keys = trips[["route", "direction", "month"]].drop_duplicates().itertuples(index=False)
+    wx: dict[tuple, dict] = {}
+    for r_i, direction, month in keys:
+        r, _, places = pool[r_i][1][direction]
+        wx[(r_i, direction, month)] = weather_summary(
+            r, month_weather_grids(port, r, direction, int(month), spec.seed, r_i, places))
+    payload = trips["payload_kg"].to_numpy(float).clip(0.0, top)
+    trips["payload_kg"] = payload
+    for t, p in zip(trips.itertuples(index=False), payload, strict=True):
+        st = dict(pool[t.route][1][t.direction][1])
+        w = wx[(t.route, t.direction, t.month)]
+        st.update({k: float(v[t.day - 1]) for k, v in w.items()})
+        st.update({"gross_mass_kg": empty.gross_mass_kg + p, "config": spec.config,
+                   "battery_kwh": empty.battery_kwh if spec.truck == "electric" else np.nan,
+                   "soc0": spec.soc0 if spec.truck == "electric" else np.nan})
+        stats.append(st)
+    return from_stats(pd.DataFrame(stats), spec.truck)
+
+
+def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str | None = None):
+    """Itineraries -> surrogate energy per trip -> monthly tables.  Returns a dict of frames."""
+    from .export import load_model
+
+    spec.validate()
+    predictor = load_model(model, spec.truck, model_name)
+    trips = itineraries(spec)
+    X = trip_features(spec, trips)
+    res = predictor.predict(X)
+    unit = predictor.card["trip_unit"]
+    trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
+    trips["energy"] = res["energy"].to_numpy()
+    trips["interval_low"] = res["interval_low"].to_numpy()
+    trips["interval_high"] = res["interval_high"].to_numpy()
+    trips["in_training_range"] = predictor.in_range(X)
+    if spec.truck == "electric":
+        empty, _ = _vehicle_limits(spec)
+        usable = empty.battery_kwh * (spec.soc0 - spec.reserve_soc)
+        trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
+        trips["covered_on_one_charge"] = trips["energy"] <= usable
+    else:
+        usable = math.nan
+        trips["cost"] = trips["energy"] * spec.price_l
+        trips["covered_on_one_charge"] = True
+    g = trips.groupby(["truck", "month"])
+    by_truck = g.agg(trips=("energy", "size"), km=("distance_km", "sum"),
+                     energy=("energy", "sum"), cost=("cost", "sum"),
+                     trips_not_covered=("covered_on_one_charge", lambda s: int((~s).sum())),
+                     mean_temp_c=("temp_mean_c", "mean")).reset_index()
+    days = trips.groupby(["truck", "month", "day"])["energy"].sum().reset_index()
+    days["covered"] = days["energy"] <= usable if spec.truck == "electric" else True
+    by_truck = by_truck.merge(days.groupby(["truck", "month"])["covered"]
+                              .agg(lambda s: int((~s).sum())).rename("days_needing_charge")
+                              .reset_index(), on=["truck", "month"])
+    by_truck["per_100km"] = by_truck["energy"] / by_truck["km"] * 100.0
+    m = by_truck.groupby("month")
+    fleet = m.agg(trucks=("truck", "nunique"), trips=("trips", "sum"), km=("km", "sum"),
+                  energy=("energy", "sum"), cost=("cost", "sum"),
+                  trips_not_covered=("trips_not_covered", "sum"),
+                  days_needing_charge=("days_needing_charge", "sum"),
+                  mean_temp_c=("mean_temp_c", "mean")).reset_index()
+    fleet["per_100km"] = fleet["energy"] / fleet["km"] * 100.0
+    for q, name in ((0.1, "truck_energy_p10"), (0.5, "truck_energy_p50"),
+                    (0.9, "truck_energy_p90")):
+        fleet[name] = m["energy"].quantile(q).to_numpy()
+    fleet["truck_cost_p50"] = m["cost"].quantile(0.5).to_numpy()
+    return {"spec": spec, "predictor": predictor, "unit": unit, "usable_kwh": usable,
+            "trips": trips, "by_truck": by_truck, "fleet": fleet}
+
+
+def check_against_physics(result: dict, n: int, seed: int = 1) -> pd.DataFrame:
+    """Simulate ``n`` sampled trips of the fleet with the full simulator (same route, day
+    weather, payload) beside the surrogate's prediction."""
+    from dray.datasets.weather import any_day
+    from dray.physics import Settings, make_vehicle, simulate_batch
+
+    spec: FleetSpec = result["spec"]
+    trips = result["trips"]
+    port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+    sample = trips.sample(n=min(n, len(trips)), random_state=seed)
+    kw = {"battery_kwh": spec.battery_kwh, "soc0": spec.soc0} if spec.truck == "electric" else {}
+    cases = []
+    for t in sample.itertuples(index=False):
+        r, _, places = pool[t.route][1][t.direction]
+        wx = any_day(port, r, t.direction, int(t.month), int(t.day), spec.seed, t.route,
+                     places).weather
+        veh = make_vehicle(spec.truck, config=spec.config, payload_kg=float(t.payload_kg), **kw)
+        cases.append((veh, r, wx))
+    sims = simulate_batch(cases, Settings(recharge_when_empty=True))
+    phys = [s.battery_net_kwh if spec.truck == "electric" else s.fuel_l for s in sims]
+    out = sample[["truck", "month", "day", "route", "direction", "distance_km", "payload_kg",
+                  "energy", "interval_low", "interval_high"]].copy()
+    out["physics"] = phys
+    out["difference_pct"] = (out["energy"] / out["physics"] - 1.0) * 100.0
+    out["inside_interval"] = (out["physics"] >= out["interval_low"]) & (
+        out["physics"] <= out["interval_high"])
+    return out.reset_index(drop=True)
+
+
+def write_outputs(result: dict, out: Path, check: pd.DataFrame | None = None) -> list[Path]:
+    """trips.parquet, monthly_by_truck.csv, fleet_monthly.csv, summary.md/json, plots."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    unit = result["unit"]
+    spec: FleetSpec = result["spec"]
+    files = []
+    trips = result["trips"]
+    f = out / "trips.parquet"
+    trips.to_parquet(f, index=False)
+    files.append(f)
+    for name in ("by_truck", "fleet"):
+        f = out / ("monthly_by_truck.csv" if name == "by_truck" else "fleet_monthly.csv")
+        result[name].to_csv(f, index=False, float_format="%.6g")
+        files.append(f)
+    fleet, by_truck = result["fleet"], result["by_truck"]
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
+    ax[0].bar(fleet["month"], fleet["energy"] / 1000.0, color="#3b7dd8")
+    ax[0].set(xlabel="month", ylabel=f"fleet energy [M{unit}]" if unit == "kWh" else
+              f"fleet fuel [1000 {unit}]", title=f"{spec.trucks} {spec.truck} trucks, "
+              f"{spec.port}: energy per month")
+    data = [by_truck.loc[by_truck.month == m, "per_100km"].to_numpy() for m in fleet["month"]]
+    ax[1].boxplot(data, positions=list(fleet["month"]))
+    ax[1].set(xlabel="month", ylabel=f"{unit}/100 km per truck",
+              title="distribution over trucks")
+    fig.tight_layout()
+    f = out / "fleet_monthly.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+    summary = summarize(result, check)
+    f = out / "summary.json"
+    f.write_text(json.dumps(summary, indent=1) + "\n")
+    files.append(f)
+    f = out / "summary.md"
+    f.write_text(summary_markdown(result, summary))
+    files.append(f)
+    if check is not None:
+        f = out / "physics_check.csv"
+        check.to_csv(f, index=False, float_format="%.6g")
+        files.append(f)
+    return files
+
+
+def summarize(result: dict, check: pd.DataFrame | None = None) -> dict:
+    spec: FleetSpec = result["spec"]
+    trips, fleet = result["trips"], result["fleet"]
+    card = result["predictor"].card
+    year_truck = result["by_truck"].groupby("truck")[["energy", "cost", "km"]].sum()
+    d = {"spec": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(spec).items()},
+         "model": card["name"], "unit": result["unit"],
+         "model_holdout_mape_pct": card["metrics"].get("holdout", {}).get("mape"),
+         "trips": len(trips), "km": float(trips["distance_km"].sum()),
+         "energy": float(trips["energy"].sum()), "cost": float(trips["cost"].sum()),
+         "per_100km": float(trips["energy"].sum() / trips["distance_km"].sum() * 100.0),
+         "energy_per_truck_year_p10_p50_p90": [float(year_truck["energy"].quantile(q))
+                                               for q in (0.1, 0.5, 0.9)],
+         "cost_per_truck_year_p50": float(year_truck["cost"].median()),
+         "trips_outside_training_range": int((~trips["in_training_range"]).sum()),
+         "trips_not_covered_on_one_charge": int((~trips["covered_on_one_charge"]).sum()),
+         "days_needing_a_charge": int(fleet["days_needing_charge"].sum()),
+         "usable_kwh_per_charge": None if math.isnan(result["usable_kwh"])
+         else float(result["usable_kwh"])}
+    if check is not None:
+        d["physics_check"] = {"n": len(check),
+                              "mape_pct": float(check["difference_pct"].abs().mean()),
+                              "max_abs_pct": float(check["difference_pct"].abs().max()),
+                              "inside_interval_share": float(check["inside_interval"].mean())}
+    return d
+
+
+def summary_markdown(result: dict, s: dict) -> str:
+    spec: FleetSpec = result["spec"]
+    u = result["unit"]
+    lines = [f"# Fleet energy: {spec.trucks} {spec.truck} trucks at {spec.port}, "
+             f"{spec.annual_miles:,.0f} mi/yr each", "",
+             f"Model {s['model']} (hold-out MAPE {s['model_holdout_mape_pct']:.2f} %); "
+             f"{s['trips']:,} trips, {s['km']:,.0f} km; {s['energy']:,.0f} {u} "
+             f"({s['per_100km']:.1f} {u}/100 km); cost {s['cost']:,.0f}.", ""]
+    if spec.truck == "electric":
+        lines += [f"Usable energy per charge {s['usable_kwh_per_charge']:.0f} kWh: "
+                  f"{s['trips_not_covered_on_one_charge']} trips not covered on one charge, "
+                  f"{s['days_needing_a_charge']} truck-days needing a charge during the day.", ""]
+    lines += [f"| month | km | energy [{u}] | {u}/100 km | truck p10 / p50 / p90 [{u}] | cost | "
+              "trips not covered | mean temp [degC] |", "|---|---|---|---|---|---|---|---|"]
+    for r in result["fleet"].itertuples(index=False):
+        lines.append(f"| {r.month} | {r.km:,.0f} | {r.energy:,.0f} | {r.per_100km:.1f} | "
+                     f"{r.truck_energy_p10:,.0f} / {r.truck_energy_p50:,.0f} / "
+                     f"{r.truck_energy_p90:,.0f} | {r.cost:,.0f} | {r.trips_not_covered} | "
+                     f"{r.mean_temp_c:.1f} |")
+    if "physics_check" in s:
+        c = s["physics_check"]
+        lines += ["", f"Full simulator on {c['n']} sampled trips: mean |difference| "
+                      f"{c['mape_pct']:.2f} %, max {c['max_abs_pct']:.2f} %, "
+                      f"{c['inside_interval_share'] * 100:.0f} % inside the model's interval."]
+    return "\n".join(lines) + "\n"
