@@ -1,0 +1,133 @@
+"""dray fleet: itineraries reach each month's mileage, tables add up, physics trends hold, and
+sampled trips agree with the full simulator within the model's reported error."""
+
+from __future__ import annotations
+
+import calendar
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from dray.surrogate.fleet import KM_PER_MILE, YEAR, FleetSpec, check_against_physics, run_fleet
+
+from .conftest import run_dray
+
+
+@pytest.fixture(scope="module")
+def electric_fleet():
+    return run_fleet(FleetSpec(port="seattle_tacoma", trucks=4, annual_miles=40_000, seed=3))
+
+
+def test_itineraries_reach_each_months_mileage(electric_fleet):
+    spec = electric_fleet["spec"]
+    bt = electric_fleet["by_truck"]
+    assert len(bt) == spec.trucks * 12
+    longest = electric_fleet["trips"]["distance_km"].max()
+    for r in bt.itertuples(index=False):
+        days = calendar.monthrange(YEAR, r.month)[1]
+        target = spec.annual_miles * KM_PER_MILE * days / 365
+        assert target <= r.km < target + 2 * longest + 1e-6  # stops after the round trip that
+        # reaches the target
+    trips = electric_fleet["trips"]
+    # round trips: every outbound leg is followed by the inbound leg of the same route
+    out_legs = trips.iloc[0::2]
+    in_legs = trips.iloc[1::2]
+    assert (out_legs.direction.to_numpy() == "outbound").all()
+    assert (in_legs.direction.to_numpy() == "inbound").all()
+    assert (out_legs.route.to_numpy() == in_legs.route.to_numpy()).all()
+    assert trips.payload_kg.between(0, 18000).all()
+
+
+def test_tables_add_up(electric_fleet):
+    trips, bt, fleet = electric_fleet["trips"], electric_fleet["by_truck"], electric_fleet["fleet"]
+    assert fleet.energy.sum() == pytest.approx(trips.energy.sum(), rel=1e-12)
+    assert bt.energy.sum() == pytest.approx(trips.energy.sum(), rel=1e-12)
+    spec = electric_fleet["spec"]
+    assert fleet.cost.sum() == pytest.approx(trips.energy.sum() / spec.charger_efficiency
+                                             * spec.price_kwh, rel=1e-12)
+    usable = electric_fleet["usable_kwh"]
+    assert usable == pytest.approx(450 * (0.9 - 0.1), rel=0.01)
+    assert fleet.trips_not_covered.sum() == int((trips.energy > usable).sum())
+    assert (fleet.truck_energy_p10 <= fleet.truck_energy_p50).all()
+    assert (fleet.truck_energy_p50 <= fleet.truck_energy_p90).all()
+
+
+def test_winter_months_need_more_energy_per_km(electric_fleet):
+    f = electric_fleet["fleet"].set_index("month")
+    winter = f.loc[[12, 1, 2]]
+    summer = f.loc[[6, 7, 8]]
+    assert winter.mean_temp_c.max() < summer.mean_temp_c.min()
+    assert winter.energy.sum() / winter.km.sum() > summer.energy.sum() / summer.km.sum()
+
+
+def test_bigger_battery_leaves_fewer_trips_uncovered():
+    small = run_fleet(FleetSpec(port="houston", trucks=3, annual_miles=50_000,
+                                battery_kwh=300, seed=1))
+    big = run_fleet(FleetSpec(port="houston", trucks=3, annual_miles=50_000,
+                              battery_kwh=600, seed=1))
+    n_small = int((~small["trips"].covered_on_one_charge).sum())
+    n_big = int((~big["trips"].covered_on_one_charge).sum())
+    assert n_small > n_big
+    assert small["fleet"].days_needing_charge.sum() > big["fleet"].days_needing_charge.sum()
+
+
+def test_heavier_payloads_cost_more_fuel():
+    kw = dict(port="savannah", trucks=2, annual_miles=30_000, truck="diesel", seed=2)
+    light = run_fleet(FleetSpec(payload_dist="fixed:2000", **kw))
+    heavy = run_fleet(FleetSpec(payload_dist="fixed:16000", **kw))
+    assert (heavy["trips"].energy.to_numpy() > light["trips"].energy.to_numpy()).all()
+    assert heavy["fleet"].cost.sum() == pytest.approx(heavy["trips"].energy.sum() * 1.0)
+
+
+def test_sampled_trips_agree_with_the_full_simulator(electric_fleet):
+    """The surrogate's fleet trips against the simulator on the same route, day weather and
+    payload: mean |difference| within twice the model's hold-out MAPE and most inside its
+    interval (12 trips: a small sample, so not the exact 90 %)."""
+    check = check_against_physics(electric_fleet, 12, seed=5)
+    mape = electric_fleet["predictor"].card["metrics"]["holdout"]["mape"]
+    assert len(check) == 12
+    assert check.difference_pct.abs().mean() <= 2.0 * mape, check
+    assert check.inside_interval.mean() >= 0.75, check
+
+
+def test_fleet_cli_writes_tables_and_plots(tmp_path):
+    out = tmp_path / "fleet"
+    r = run_dray("fleet", "--port", "houston", "--trucks", "3", "--annual-miles", "30000",
+                 "--truck", "diesel", "--price-l", "1.1", "--out", str(out), "--check", "3")
+    assert r.returncode == 0, r.stderr
+    assert "| month |" in r.stdout and "Full simulator on 3 sampled trips" in r.stdout
+    for f in ("trips.parquet", "monthly_by_truck.csv", "fleet_monthly.csv", "fleet_monthly.png",
+              "summary.json", "summary.md", "physics_check.csv"):
+        assert (out / f).is_file(), f
+    s = json.loads((out / "summary.json").read_text())
+    trips = pd.read_parquet(out / "trips.parquet")
+    assert s["trips"] == len(trips)
+    assert s["cost"] == pytest.approx(trips.energy.sum() * 1.1, rel=1e-9)
+    fleet = pd.read_csv(out / "fleet_monthly.csv")
+    assert list(fleet.month) == list(range(1, 13))
+    assert np.isclose(fleet.energy.sum(), trips.energy.sum(), rtol=1e-5)
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--port", "atlantis"], "port"),
+    (["--trucks", "0"], "--trucks = 0"),
+    (["--annual-miles", "-5"], "--annual-miles"),
+    (["--payload-dist", "poisson:3"], "--payload-dist"),
+    (["--truck", "diesel", "--battery-kwh", "400"], "electric truck only"),
+    (["--battery-kwh", "5000"], "battery size"),
+])
+def test_fleet_bad_input_is_one_line_error(args, match):
+    r = run_dray("fleet", "--trucks", "1", *args) if "--trucks" not in args else \
+        run_dray("fleet", *args)
+    assert r.returncode != 0
+    assert match in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_fleet_refuses_a_non_empty_out_folder(tmp_path):
+    (tmp_path / "keep.txt").write_text("x")
+    r = run_dray("fleet", "--trucks", "1", "--out", str(tmp_path))
+    assert r.returncode != 0 and "not an empty folder" in r.stderr
+    assert (tmp_path / "keep.txt").read_text() == "x"
