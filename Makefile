@@ -24,7 +24,7 @@ demo: $(STAMP)
 	$(DRAY) simulate examples/savannah_port_to_i16_warehouse.geojson --truck diesel \
 		--payload-kg 12000 --temp-c 10 --plot out/savannah_diesel.png
 	$(DRAY) performance
-	rm -rf out/dataset out/holdout out/report out/models
+	rm -rf out/dataset out/holdout out/report out/models out/fleet
 	$(DRAY) dataset build --out out/dataset
 	$(DRAY) dataset build --spec holdout --out out/holdout
 	$(DRAY) dataset report out/dataset --out out/report
@@ -34,6 +34,10 @@ demo: $(STAMP)
 		--payload-kg 12000 --temp-c 10 --compare-physics
 	$(DRAY) predict examples/tacoma_port_to_plateau_dc.geojson --truck diesel --model out/models \
 		--payload-kg 12000 --port seattle_tacoma --month 1 --day-type cold --compare-physics
+	$(DRAY) surrogate export out/models --lookup-table out/lookup_electric.xlsx \
+		--service-workbook out/service_trips.xlsx
+	$(DRAY) fleet --port savannah --trucks 40 --annual-miles 60000 --model out/models \
+		--check 10 --out out/fleet
 
 test: $(STAMP)
 	$(PY) -m pytest -q
