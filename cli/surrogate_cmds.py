@@ -191,14 +191,27 @@ def serve_cmd(
     port: Annotated[int, typer.Option(help="TCP port.")] = 8000,
     model: Annotated[list[Path] | None, typer.Option(help="Model folder(s) (default: the "
                                                           "shipped models); repeatable.")] = None,
+    workers: Annotated[int, typer.Option(help="Server processes sharing the port (each loads "
+                                              "the models; about one per CPU core).")] = 1,
 ) -> None:
     """Serve the surrogate over HTTP (FastAPI + uvicorn); OpenAPI docs at /docs."""
     if not 1 <= port <= 65535:
         raise DrayUsageError(f"--port {port} is outside the valid range 1..65535")
+    if not 1 <= workers <= 64:
+        raise DrayUsageError(f"--workers {workers} is outside the valid range 1..64")
+    import os
+
     import uvicorn
 
-    from dray.surrogate.service import create_app
+    from dray.surrogate.service import MODELS_ENV, create_app
 
-    app = create_app(list(model) if model else None)
-    _log(f"serving surrogate models on http://{host}:{port} (docs at /docs)")
-    uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
+    app = create_app(list(model) if model else None)  # bad model folders fail here, once
+    opts = dict(host=host, port=port, log_level="warning", access_log=False)
+    _log(f"serving surrogate models on http://{host}:{port} (docs at /docs)"
+         + (f" with {workers} worker processes" if workers > 1 else ""))
+    if workers == 1:
+        uvicorn.run(app, **opts)
+    else:  # each worker process builds its own app (and onnxruntime sessions)
+        del app
+        os.environ[MODELS_ENV] = json.dumps([str(p.resolve()) for p in model or []])
+        uvicorn.run("dray.surrogate.service:app_factory", factory=True, workers=workers, **opts)

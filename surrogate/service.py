@@ -13,9 +13,28 @@ Endpoints::
 
 Inputs are validated (4xx with a message), request bodies are limited in
 size, and no file paths are accepted from clients.
+
+Feature-row trips (the hot path of a dispatch system asking one trip at a
+time) skip FastAPI: a pure ASGI middleware parses the body once, checks it by
+hand against the feature contract, runs the onnxruntime session on a float32
+row in contract order and writes the JSON answer.  Whatever it does not accept
+as plainly valid (a route, a wrong type, a missing or unknown feature, an
+unknown model, --strict out of range, malformed JSON ...) it hands on,
+unchanged, to the FastAPI route and its pydantic models, so answers and error
+messages are those of the documented route, and the OpenAPI docs describe the
+request body as before.
+
+``app_factory`` builds the app in each process of ``dray serve --workers N``
+(model folders from the environment variable ``DRAY_SERVE_MODELS``).
 """
 
+import contextlib
+import email.message
+import functools
+import gc
 import json
+import math
+import os
 import warnings
 from pathlib import Path
 from typing import Literal
@@ -78,22 +97,216 @@ def _load_all(model_dirs: list[Path | None]) -> tuple[dict[str, Predictor], dict
     return models, default
 
 
-def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int = MAX_BODY_BYTES):
-    from fastapi import FastAPI, HTTPException, Query, Request
+MODELS_ENV = "DRAY_SERVE_MODELS"
+_TRIP_KEYS = frozenset({"truck", "features", "model", "strict"})
+_LOG_MAX = math.log(np.finfo(np.float64).max)
+
+
+def _dumps(obj) -> bytes:
+    """JSON exactly as FastAPI's JSONResponse renders it."""
+    return json.dumps(obj, ensure_ascii=False, allow_nan=False, indent=None,
+                      separators=(",", ":")).encode("utf-8")
+
+
+@functools.lru_cache(maxsize=64)
+def _is_json_type(content_type: bytes) -> bool:
+    """FastAPI's test of a JSON content type (application/json or application/*+json)."""
+    msg = email.message.Message()
+    msg["content-type"] = content_type.decode("latin-1")
+    if msg.get_content_maintype() != "application":
+        return False
+    sub = msg.get_content_subtype()
+    return sub == "json" or sub.endswith("+json")
+
+
+def _range_messages(card: dict, idx: np.ndarray, x: np.ndarray) -> list[str]:
+    """The range warnings of Predictor.check_ranges for the features ``idx`` of the row ``x``."""
+    msgs = []
+    for i in idx:
+        f = card["features"][i]
+        lo, hi, v = f["train_min"], f["train_max"], x[i]
+        msgs.append(f"{f['name']} = {v:.4g} {f['unit']} is outside the training range "
+                    f"{lo:.4g}..{hi:.4g} {f['unit']}")
+    return msgs
+
+
+class _FastModel:
+    """What the fast path needs of one model, computed once."""
+
+    def __init__(self, m: Predictor, key: str, unit: str):
+        self.m, self.truck, self.key, self.unit = m, m.card["truck"], key, unit
+        self.names = m.feature_names
+        self.n = len(self.names)
+        self.i_dist = self.names.index("route_distance_km")
+        self.i_gross = self.names.index("gross_mass_kg") if "gross_mass_kg" in self.names else None
+        feats = m.card["features"]
+        self.lo = np.array([f["train_min"] - 1e-9 for f in feats])  # as in check_ranges
+        self.hi = np.array([f["train_max"] + 1e-9 for f in feats])
+        iv = m.card["interval"]
+        self.f_low, self.f_high, self.level = 1.0 + iv["rel_low"], 1.0 + iv["rel_high"], iv["level"]
+        self.input = m.session.get_inputs()[0].name
+        self.run = m.session.run
+
+
+class _FastPredict:
+    """Feature-row trips of POST /v1/predict without FastAPI (None: hand the request on)."""
+
+    def __init__(self, models: dict[str, Predictor], default: dict[str, str]):
+        from .predict import UNITS
+
+        self.default = default
+        self.models = {n: _FastModel(m, *UNITS[m.card["truck"]]) for n, m in models.items()
+                       if m.card["truck"] in UNITS and "route_distance_km" in m.feature_names}
+
+    def __call__(self, body: bytes, content_type: bytes | None) -> bytes | None:
+        if not body or content_type is None or not _is_json_type(content_type):
+            return None
+        try:
+            obj = json.loads(body)
+        except Exception:  # malformed: FastAPI says what is wrong
+            return None
+        if type(obj) is not dict or len(obj) != 1:
+            return None
+        trips = obj.get("trips")
+        if type(trips) is not list or not 1 <= len(trips) <= MAX_TRIPS:
+            return None
+        out = []
+        for t in trips:
+            p = self.trip(t)
+            if p is None:
+                return None
+            out.append(p)
+        try:
+            return _dumps({"predictions": out})
+        except ValueError:  # not finite: FastAPI's route says so
+            return None
+
+    def trip(self, t) -> dict | None:
+        if type(t) is not dict or not _TRIP_KEYS.issuperset(t):
+            return None
+        truck = t.get("truck", "electric")
+        name = t.get("model")
+        if name is None and type(truck) is str:
+            name = self.default.get(truck)
+        fm = self.models.get(name) if type(name) is str else None
+        strict = t.get("strict", False)
+        feats = t.get("features")
+        if (fm is None or fm.truck != truck or type(strict) is not bool or type(feats) is not dict
+                or len(feats) != fm.n):
+            return None
+        try:
+            vals = [feats[n] for n in fm.names]
+        except KeyError:
+            return None
+        for i, v in enumerate(vals):
+            if type(v) is not float:
+                if type(v) is not int:
+                    return None
+                try:
+                    vals[i] = float(v)
+                except OverflowError:
+                    return None
+        x = np.array(vals)
+        if not np.isfinite(x).all():
+            return None
+        bad = (x < fm.lo) | (x > fm.hi)
+        warns = _range_messages(fm.m.card, np.flatnonzero(bad), x) if bad.any() else []
+        if warns and strict:
+            return None
+        out = fm.run(None, {fm.input: x.astype(np.float32).reshape(1, -1)})[0].reshape(-1)
+        log_per = out.astype(np.float64)
+        if not log_per[0] < _LOG_MAX:  # exp would overflow (or NaN): FastAPI's route says so
+            return None
+        per = float(np.exp(log_per)[0])  # as Predictor.predict_per_100km
+        dist = vals[fm.i_dist]
+        trip = per * dist / 100.0
+        return {"route": "features", "truck": truck, fm.key: trip, "per_100km": per,
+                "unit": fm.unit, "per_100km_unit": f"{fm.unit}/100 km",
+                "interval_low": trip * fm.f_low, "interval_high": trip * fm.f_high,
+                "interval_level": fm.level, "distance_km": dist,
+                "gross_mass_kg": vals[fm.i_gross] if fm.i_gross is not None else math.nan,
+                "model": fm.m.name, "warnings": warns}
+
+
+class _Gate:
+    """Pure ASGI middleware: the body-size limit of every request, and the fast path."""
+
+    def __init__(self, app, max_body_bytes: int, fast: _FastPredict | None):
+        self.app, self.max, self.fast = app, max_body_bytes, fast
+
+    async def _refuse(self, send, detail: str, status: int = 413) -> None:
+        body = _dumps({"detail": detail})
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-length", str(len(body)).encode()),
+                                (b"content-type", b"application/json")]})
+        await send({"type": "http.response.body", "body": body})
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        length = content_type = None
+        for k, v in scope["headers"]:
+            if k == b"content-length" and length is None:
+                length = v
+            elif k == b"content-type" and content_type is None:
+                content_type = v
+        if length is not None and length.isdigit() and int(length) > self.max:
+            return await self._refuse(send, f"request body of {length.decode()} bytes exceeds the "
+                                            f"limit of {self.max} bytes")
+        if scope["method"] != "POST" or scope["path"] != "/v1/predict":
+            return await self.app(scope, receive, send)
+        chunks, size, more = [], 0, True
+        while more:
+            msg = await receive()
+            if msg["type"] != "http.request":  # client went away
+                return
+            chunk = msg.get("body", b"")
+            size += len(chunk)
+            if size > self.max:  # a body without (or with a false) content-length
+                return await self._refuse(send, f"request body exceeds the limit of {self.max} bytes")
+            chunks.append(chunk)
+            more = msg.get("more_body", False)
+        body = chunks[0] if len(chunks) == 1 else b"".join(chunks)
+        answer = self.fast(body, content_type) if self.fast is not None else None
+        if answer is not None:
+            await send({"type": "http.response.start", "status": 200,
+                        "headers": [(b"content-length", str(len(answer)).encode()),
+                                    (b"content-type", b"application/json")]})
+            return await send({"type": "http.response.body", "body": answer})
+        sent = False
+
+        async def replay():  # the body once more, for FastAPI
+            nonlocal sent
+            if sent:
+                return await receive()
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+
+        return await self.app(scope, replay, send)
+
+
+def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int = MAX_BODY_BYTES,
+               fast_path: bool = True):
+    """The service's ASGI app; ``fast_path=False`` sends every request through FastAPI."""
+    from fastapi import FastAPI, HTTPException, Query
     from fastapi.responses import JSONResponse, PlainTextResponse
 
     models, default = _load_all(model_dirs or [None])
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        # the ~10^5 objects of the loaded libraries and models go to the permanent generation:
+        # a full garbage collection of them would stall every request for tens of ms
+        gc.collect()
+        gc.freeze()
+        yield
+
     app = FastAPI(title="dray surrogate service",
                   description="Trip energy of electric and diesel drayage trucks from ONNX "
-                              "surrogate models.", version=_version())
+                              "surrogate models.", version=_version(), lifespan=lifespan)
 
-    @app.middleware("http")
-    async def limit_body(request: Request, call_next):
-        length = request.headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > max_body_bytes:
-            return JSONResponse({"detail": f"request body of {length} bytes exceeds the limit of "
-                                 f"{max_body_bytes} bytes"}, status_code=413)
-        return await call_next(request)
+    app.add_middleware(_Gate, max_body_bytes=max_body_bytes,
+                       fast=_FastPredict(models, default) if fast_path else None)
 
     def pick(truck: str, name: str | None) -> Predictor:
         name = name or default.get(truck)
@@ -119,6 +332,10 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
             if missing or extra:
                 raise HTTPException(422, f"features: missing {missing or '[]'}, unknown "
                                          f"{extra or '[]'}; the contract is in /v1/models")
+            bad = [n for n in m.feature_names if not math.isfinite(t.features[n])]
+            if bad:
+                raise HTTPException(422, "features must be finite numbers (not NaN or infinity): "
+                                         f"{', '.join(bad)}")
             X = pd.DataFrame([{n: t.features[n] for n in m.feature_names}])
             name, gross = "features", float(t.features.get("gross_mass_kg", np.nan))
         else:
@@ -138,6 +355,10 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
             msgs += [str(w.message) for w in caught if issubclass(w.category, DrayWarning)]
             name, gross = r.name, veh.gross_mass_kg
         res = m.predict(X, strict=t.strict).iloc[0]
+        if not all(math.isfinite(res[k]) for k in ("per_100km", "energy", "interval_low",
+                                                         "interval_high")):
+            raise HTTPException(422, "the prediction is not a finite number (inputs far outside "
+                                     f"the training ranges: {'; '.join(res['warnings'])})")
         return {"route": name, "truck": t.truck, key: float(res["energy"]),
                 "per_100km": float(res["per_100km"]), "unit": unit,
                 "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),
@@ -191,6 +412,13 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
         return f"{value:.4f}"
 
     return app
+
+
+def app_factory():
+    """The app of one ``dray serve --workers N`` process: model folders from $DRAY_SERVE_MODELS
+    (a JSON list of paths; unset or empty: the shipped models)."""
+    dirs = [Path(p) for p in json.loads(os.environ.get(MODELS_ENV) or "[]")]
+    return create_app(dirs or None)
 
 
 def _version() -> str:

@@ -4,16 +4,10 @@ from __future__ import annotations
 
 import http.client
 import json
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import pytest
 
-from dray.datasets.cluster import free_port
-
-from .conftest import EXAMPLES, run_dray
+from .conftest import EXAMPLES, dray_server, run_dray
 
 TACOMA = EXAMPLES / "tacoma_port_to_plateau_dc.geojson"
 
@@ -22,23 +16,8 @@ TACOMA = EXAMPLES / "tacoma_port_to_plateau_dc.geojson"
 @pytest.fixture(scope="module")
 def server():
     pytest.importorskip("fastapi")
-    port = free_port()
-    exe = Path(sys.executable).with_name("dray")
-    proc = subprocess.Popen([str(exe), "serve", "--host", "127.0.0.1", "--port", str(port)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 60
-    while time.time() < deadline:
-        try:
-            if _get(port, "/healthz")[0] == 200:
-                break
-        except OSError:
-            time.sleep(0.2)
-    else:
-        proc.kill()
-        pytest.fail(f"server did not start: {proc.stderr.read().decode()[-2000:]}")
-    yield port
-    proc.terminate()
-    proc.wait(timeout=30)
+    with dray_server() as port:
+        yield port
 
 
 def _req(port, method, path, body=None, headers=None):
@@ -129,3 +108,155 @@ def test_service_energy_bad_query(server):
     assert st == 422
     st, data = _get(server, "/v1/energy?distance_km=50&port=atlantis")
     assert st == 422
+
+
+# --- the fast path of feature-row trips, dray serve --workers ------------------------------------
+
+def _asgi(app, method, path, body=b"", headers=None, chunks=None):
+    """One request through an ASGI app in this process: (status, body)."""
+    import asyncio
+
+    parts = chunks if chunks is not None else [body]
+    hdrs = [(k.lower().encode(), v.encode()) for k, v in (headers or {}).items()]
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": method,
+             "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"",
+             "root_path": "", "headers": hdrs, "client": ("127.0.0.1", 1),
+             "server": ("127.0.0.1", 80)}
+    msgs = [{"type": "http.request", "body": p, "more_body": i < len(parts) - 1}
+            for i, p in enumerate(parts)]
+    out = {"status": None, "body": b""}
+
+    async def receive():
+        return msgs.pop(0) if msgs else {"type": "http.disconnect"}
+
+    async def send(m):
+        if m["type"] == "http.response.start":
+            out["status"] = m["status"]
+        else:
+            out["body"] += m.get("body", b"")
+
+    asyncio.run(app(scope, receive, send))
+    return out["status"], out["body"]
+
+
+@pytest.fixture(scope="module")
+def apps():
+    pytest.importorskip("fastapi")
+    from dray.surrogate.service import create_app
+
+    return create_app(), create_app(fast_path=False)
+
+
+@pytest.fixture(scope="module")
+def rows():
+    from dray.surrogate.export import load_model
+
+    out = {}
+    for truck in ("electric", "diesel"):
+        card = load_model(None, truck).card
+        out[truck] = {f["name"]: 0.5 * (f["train_min"] + f["train_max"]) for f in card["features"]}
+    return out
+
+
+def _fast_bodies(rows):
+    e, d = rows["electric"], rows["diesel"]
+    return [
+        {"trips": [{"truck": "electric", "features": e}]},
+        {"trips": [{"features": e, "strict": False, "model": None}]},
+        {"trips": [{"truck": "electric", "features": e}, {"truck": "diesel", "features": d}]},
+        {"trips": [{"truck": "electric", "model": "electric_gbm", "features": e}]},
+        {"trips": [{"truck": "electric", "features": {k: int(v) for k, v in e.items()}}]},
+        {"trips": [{"truck": "electric", "features": dict(e, gross_mass_kg=1e6, soc0=-3)}]},
+        {"trips": [{"truck": "diesel", "features": d}] * 50},
+    ]
+
+
+@pytest.fixture(scope="module")
+def fast():
+    from dray.surrogate.service import _FastPredict, _load_all
+
+    return _FastPredict(*_load_all([None]))
+
+
+def test_fast_path_answers_equal_the_fastapi_route(apps, rows, fast):
+    fast_app, slow_app = apps
+    h = {"Content-Type": "application/json"}
+    for obj in _fast_bodies(rows):
+        body = json.dumps(obj).encode()
+        assert fast(body, b"application/json") is not None  # the fast path takes it
+        st, ref = _asgi(slow_app, "POST", "/v1/predict", body, h)
+        assert _asgi(fast_app, "POST", "/v1/predict", body, h) == (st, ref) == (200, ref)  # bytes
+    got = ref
+    out = json.loads(got)["predictions"][0]
+    assert out["route"] == "features" and out["fuel_l"] > 0 and out["warnings"] == []
+
+
+@pytest.mark.parametrize("mutate, status, match", [
+    (lambda r: dict(r, soc0="lots"), 422, b"soc0"),  # a wrong-typed feature value
+    (lambda r: dict(r, soc0=None), 422, b"soc0"),
+    (lambda r: dict(r, soc0=[1.0]), 422, b"valid number"),
+    (lambda r: {k: v for k, v in r.items() if k != "soc0"}, 422, b"missing ['soc0']"),
+    (lambda r: dict(r, colour=1.0), 422, b"unknown ['colour']"),
+    (lambda r: dict(r, soc0=float("nan")), 422, b"finite numbers"),
+    (lambda r: dict(r, route_distance_km=float("inf")), 422, b"finite numbers"),
+    (lambda r: dict(r, gross_mass_kg=1e20), 422, b"not a finite number"),
+])
+def test_fast_path_refusals_are_4xx_with_a_message(server, rows, fast, mutate, status, match):
+    body = json.dumps({"trips": [{"truck": "electric", "features": mutate(rows["electric"])}]})
+    assert fast(body.encode(), b"application/json") is None  # handed on to the FastAPI route
+    st, data = _post(server, "/v1/predict", body)
+    assert st == status, data
+    assert match in data
+    assert _get(server, "/healthz")[0] == 200
+
+
+def test_fast_path_strict_out_of_range_is_422(server, rows):
+    row = dict(rows["electric"], gross_mass_kg=1e6)
+    st, data = _post(server, "/v1/predict", {"trips": [{"features": row, "strict": True}]})
+    assert st == 422 and b"gross_mass_kg = 1e+06 kg is outside the training range" in data
+    st, data = _post(server, "/v1/predict", {"trips": [{"features": row}]})
+    assert st == 200
+    assert json.loads(data)["predictions"][0]["warnings"][0].startswith("gross_mass_kg = 1e+06")
+
+
+def test_one_connection_mixes_fast_and_fastapi_requests(server, rows):
+    ok = json.dumps({"trips": [{"features": rows["electric"]}]})
+    route = json.dumps({"trips": [{"route": json.loads(TACOMA.read_text()), "temp_c": 12.0}]})
+    c = http.client.HTTPConnection("127.0.0.1", server, timeout=30)
+    answers = []
+    for body in (ok, "{not json", route, ok, json.dumps({"trips": []}), ok):
+        c.request("POST", "/v1/predict", body, {"Content-Type": "application/json"})
+        r = c.getresponse()
+        answers.append((r.status, r.read()))
+    c.close()
+    assert [a[0] for a in answers] == [200, 422, 200, 200, 422, 200]
+    assert answers[0] == answers[3] == answers[5]
+
+
+@pytest.mark.parametrize("fast_path", [True, False])
+def test_body_limit_holds_without_content_length(fast_path):
+    pytest.importorskip("fastapi")
+    from dray.surrogate.service import create_app
+
+    app = create_app(max_body_bytes=1000, fast_path=fast_path)
+    st, data = _asgi(app, "POST", "/v1/predict", headers={"Content-Type": "application/json"},
+                     chunks=[b'{"trips": [' + b" " * 600, b" " * 600 + b"]}"])
+    assert st == 413 and b"exceeds the limit of 1000 bytes" in data
+
+
+def test_serve_with_two_workers_answers_as_one(server, rows):
+    route = json.loads(TACOMA.read_text())
+    bodies = [{"trips": [{"truck": "electric", "features": rows["electric"]}]},
+              {"trips": [{"truck": "diesel", "features": rows["diesel"]}]},
+              {"trips": [{"truck": "electric", "route": route, "payload_kg": 9000, "temp_c": 12.0}]}]
+    with dray_server("--workers", "2", startup_s=90) as port:
+        want = [_post(server, "/v1/predict", b) for b in bodies]
+        assert all(st == 200 for st, _ in want)
+        for _ in range(10):  # new connections: both workers answer
+            assert [_post(port, "/v1/predict", b) for b in bodies] == want
+        assert _post(port, "/v1/predict", b"{not json")[0] == 422
+
+
+def test_serve_workers_out_of_range_is_a_usage_error():
+    r = run_dray("serve", "--workers", "0")
+    assert r.returncode == 2 and "--workers 0" in r.stderr
