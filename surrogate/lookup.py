@@ -148,6 +148,35 @@ def typical_trip_stats(port_name: str, distance_km: float, direction: str, temp_
     return out
 
 
+def typical_energy(predictor: Predictor, port_name: str, distance_km: float, direction: str,
+                   vehicle, temp_c: float | None = None, month: int | None = None,
+                   day_type: str = "nominal") -> tuple[float, float, list[str]]:
+    """Energy per 100 km and trip energy of a trip of ``distance_km`` at a port: the mean over
+    its N_ROUTES typical routes, under a uniform ``temp_c`` with the port's annual mean wind (as
+    the lookup grid), or under the port's ``month`` / ``day_type`` weather on each route."""
+    from dray.datasets.ports import load_port
+    from dray.datasets.routes import major_places
+    from dray.datasets.weather import trip_day
+
+    from .features import from_stats, trip_stats
+
+    port = load_port(port_name)
+    if temp_c is not None:
+        stats = typical_trip_stats(port_name, distance_km, direction, temp_c, vehicle,
+                                   *typical_wind(port))
+    else:
+        stats = []
+        for i in range(N_ROUTES):
+            r, rs = _typical_route(port_name, i, float(distance_km), direction)
+            wx = trip_day(port, r, direction, int(month or 1), day_type, 0, i,
+                          major_places(r)).weather
+            stats.append(trip_stats(r, wx, vehicle, rs))
+    X = from_stats(pd.DataFrame(stats), vehicle.powertrain)
+    per = float(np.mean(predictor.predict_per_100km_rowwise(X)))
+    warn = predictor.check_ranges(X)
+    return per, per * float(distance_km) / 100.0, warn
+
+
 def _features(predictor: Predictor, points: pd.DataFrame, fixed: dict) -> pd.DataFrame:
     """Feature rows of grid points (N_ROUTES consecutive rows per point)."""
     from dray.physics import make_vehicle

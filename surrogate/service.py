@@ -396,19 +396,18 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                month: int | None = Query(None, ge=1, le=12),
                day_type: Literal["cold", "nominal", "hot"] = "nominal",
                per_100km: bool = False, model: str | None = None):
-        """Energy of a typical route of the port (the trip's kWh or L) as a bare number."""
-        from dray.datasets.ports import load_port
-        from dray.datasets.routes import RouteSpec, route_geojson
+        """Energy of a trip of the port (kWh or L; the mean over its typical routes of that
+        length, as the lookup workbook) as a bare number."""
+        from dray.physics import make_vehicle
 
-        obj = route_geojson(load_port(port), RouteSpec(port, 0, 0, float(distance_km)), direction)
-        t = Trip(truck=truck, route=obj, payload_kg=payload_kg, config=config,
-                 battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c,
-                 port=None if temp_c is not None else port,
-                 month=None if temp_c is not None else (month or 1),
-                 day_type=None if temp_c is not None else day_type, model=model)
-        out = predict_trip(t)
-        value = out["per_100km"] if per_100km else out["energy_kwh" if truck == "electric"
-                                                        else "fuel_l"]
+        from .lookup import typical_energy
+
+        m = pick(truck, model)
+        veh = make_vehicle(truck, config=config, payload_kg=payload_kg,
+                           battery_kwh=battery_kwh, soc0=soc0)
+        per, trip, _ = typical_energy(m, port, float(distance_km), direction, veh,
+                                      temp_c=temp_c, month=month, day_type=day_type)
+        value = per if per_100km else trip
         return f"{value:.4f}"
 
     return app

@@ -216,8 +216,17 @@ def test_lookup_bad_grids_are_one_line_errors_and_keep_the_old_file(tmp_path, ar
     assert list(tmp_path.iterdir()) == [out]  # no temporary file left behind
 
 
-def test_service_workbook_returns_the_service_number(libreoffice, tmp_path):
+def test_service_workbook_returns_the_service_number(libreoffice, lookup_book, tmp_path):
+    import pandas as pd
+
     with dray_server() as port:
+        # the service's typical trip is the lookup grid's: equal at a grid point (4 decimals)
+        grid = pd.read_excel(lookup_book, sheet_name="Grid")
+        g = grid[(grid.iloc[:, 0] == 40) & (grid.iloc[:, 1] == 6000) & (grid.iloc[:, 2] == 10)]
+        c = http.client.HTTPConnection("127.0.0.1", port, timeout=30)
+        c.request("GET", "/v1/energy?truck=electric&port=savannah&distance_km=40&payload_kg=6000"
+                         "&temp_c=10")
+        assert c.getresponse().read().decode() == f"{g['trip energy [kWh]'].iloc[0]:.4f}"
         url = f"http://127.0.0.1:{port}"
         book = tmp_path / "service.xlsx"
         r = run_dray("surrogate", "export", "--service-workbook", str(book), "--url", url)
