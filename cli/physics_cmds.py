@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from dray.files import atomic_write
 from dray.physics.errors import DrayUsageError
 
 TRUCKS = ["electric", "diesel"]
@@ -36,25 +35,6 @@ def load_route_or_cycle(path: Path):
     if path.suffix.lower() == ".csv":
         return read_cycle(path)
     return read_geojson(path)
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: no half-written output."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise DrayUsageError(f"output folder does not exist: {folder}")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _check_out(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
@@ -125,13 +105,13 @@ def simulate_cmd(
     if trace is not None:
         df = res.trace
         if trace.suffix.lower() == ".parquet":
-            _atomic_write(trace, lambda p: df.to_parquet(p, index=False))
+            atomic_write(trace, lambda p: df.to_parquet(p, index=False))
         else:
-            _atomic_write(trace, lambda p: df.to_csv(p, index=False))
+            atomic_write(trace, lambda p: df.to_csv(p, index=False))
     if plot is not None:
         from dray.physics.plotting import plot_trip
 
-        _atomic_write(plot, lambda p: plot_trip(res, p))
+        atomic_write(plot, lambda p: plot_trip(res, p))
     summary = summary_dict(res)
     if as_json:
         typer.echo(json.dumps(summary, sort_keys=False))

@@ -66,6 +66,13 @@ def save_model(onnx_model, card: dict, out: Path) -> Path:
     return f
 
 
+def range_message(feature: dict, value: float) -> str:
+    """The warning for a value of a card's ``feature`` outside its training range."""
+    lo, hi, u = feature["train_min"], feature["train_max"], feature["unit"]
+    return (f"{feature['name']} = {value:.4g} {u} is outside the training range "
+            f"{lo:.4g}..{hi:.4g} {u}")
+
+
 @dataclass
 class Predictor:
     """A loaded, verified surrogate model: features -> energy per 100 km, trip energy, interval."""
@@ -89,9 +96,7 @@ class Predictor:
             lo, hi = f["train_min"], f["train_max"]
             bad = (col < lo - 1e-9) | (col > hi + 1e-9) | ~np.isfinite(col)
             if bad.any():
-                v = col[bad][0]
-                msgs.append(f"{f['name']} = {v:.4g} {f['unit']} is outside the training range "
-                            f"{lo:.4g}..{hi:.4g} {f['unit']}")
+                msgs.append(range_message(f, col[bad][0]))
         return msgs
 
     def in_range(self, X: pd.DataFrame) -> np.ndarray:

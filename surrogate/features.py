@@ -233,10 +233,15 @@ def trip_stats(route, weather, vehicle, route_statistics: dict | None = None) ->
 
     stats = dict(route_stats(route) if route_statistics is None else route_statistics)
     stats.update(weather_summary(route, weather.on_grid(route.elevation_m)))
-    stats.update({"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
-                  "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,
-                  "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan})
+    stats.update(vehicle_stats(vehicle))
     return stats
+
+
+def vehicle_stats(vehicle) -> dict:
+    """The vehicle columns of a trip's statistics (NaN battery and SoC for the diesel truck)."""
+    return {"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
+            "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,
+            "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan}
 
 
 def trip_features(route, weather, vehicle) -> pd.DataFrame:

@@ -52,8 +52,17 @@ class FleetSpec:
     seed: int = 0
     months: tuple[int, ...] = field(default_factory=lambda: tuple(range(1, 13)))
 
+    def vehicle(self, payload_kg: float):
+        """The truck with this payload (make_vehicle validates it)."""
+        from dray.physics import make_vehicle
+
+        kw = {"battery_kwh": self.battery_kwh, "soc0": self.soc0} if self.truck == "electric" else {}
+        return make_vehicle(self.truck, config=self.config, payload_kg=payload_kg, **kw)
+
     def validate(self) -> None:
-        check_choice("port", self.port, ("savannah", "houston", "seattle_tacoma"), DrayUsageError)
+        from dray.datasets.ports import PORTS
+
+        check_choice("port", self.port, PORTS, DrayUsageError)
         check_choice("truck", self.truck, ("electric", "diesel"), DrayUsageError)
         check_range("--trucks", self.trucks, 1, 10_000, error=DrayUsageError)
         check_range("--annual-miles", self.annual_miles, 1_000.0, 250_000.0, "mi",
@@ -153,23 +162,22 @@ def itineraries(spec: FleetSpec) -> pd.DataFrame:
 
 def _vehicle_limits(spec: FleetSpec):
     """The empty vehicle and the largest legal payload [kg]."""
-    from dray.physics import make_vehicle
     from dray.physics.simulate import gross_mass_limit_kg
 
-    kw = {"battery_kwh": spec.battery_kwh, "soc0": spec.soc0} if spec.truck == "electric" else {}
-    empty = make_vehicle(spec.truck, config=spec.config, payload_kg=0.0, **kw)
+    empty = spec.vehicle(0.0)
     return empty, gross_mass_limit_kg(spec.truck) - empty.gross_mass_kg
 
 
-def trip_features(spec: FleetSpec, trips: pd.DataFrame) -> pd.DataFrame:
-    """Feature rows of every trip (route statistics per route, weather per route-month-day)."""
+def trip_features(spec: FleetSpec, trips: pd.DataFrame, empty, top_kg: float) -> pd.DataFrame:
+    """Feature rows of every trip (route statistics per route, weather per route-month-day);
+    ``empty`` is the unladen vehicle, payloads are clipped to ``top_kg``."""
     from dray.datasets.summary import weather_summary
     from dray.datasets.weather import month_weather_grids
 
-    from .features import from_stats
+    from .features import from_stats, vehicle_stats
 
     port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
-    empty, top = _vehicle_limits(spec)
+    vehicle = vehicle_stats(empty)
     stats = []
     keys = trips[["route", "direction", "month"]].drop_duplicates().itertuples(index=False)
     wx: dict[tuple, dict] = {}
@@ -177,15 +185,13 @@ def trip_features(spec: FleetSpec, trips: pd.DataFrame) -> pd.DataFrame:
         r, _, places = pool[r_i][1][direction]
         wx[(r_i, direction, month)] = weather_summary(
             r, month_weather_grids(port, r, direction, int(month), spec.seed, r_i, places))
-    payload = trips["payload_kg"].to_numpy(float).clip(0.0, top)
+    payload = trips["payload_kg"].to_numpy(float).clip(0.0, top_kg)
     trips["payload_kg"] = payload
     for t, p in zip(trips.itertuples(index=False), payload, strict=True):
         st = dict(pool[t.route][1][t.direction][1])
         w = wx[(t.route, t.direction, t.month)]
         st.update({k: float(v[t.day - 1]) for k, v in w.items()})
-        st.update({"gross_mass_kg": empty.gross_mass_kg + p, "config": spec.config,
-                   "battery_kwh": empty.battery_kwh if spec.truck == "electric" else np.nan,
-                   "soc0": spec.soc0 if spec.truck == "electric" else np.nan})
+        st.update(vehicle, gross_mass_kg=empty.gross_mass_kg + p)
         stats.append(st)
     return from_stats(pd.DataFrame(stats), spec.truck)
 
@@ -197,7 +203,8 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     spec.validate()
     predictor = load_model(model, spec.truck, model_name)
     trips = itineraries(spec)
-    X = trip_features(spec, trips)
+    empty, top_kg = _vehicle_limits(spec)
+    X = trip_features(spec, trips, empty, top_kg)
     res = predictor.predict(X)
     unit = predictor.card["trip_unit"]
     trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
@@ -206,7 +213,6 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     trips["interval_high"] = res["interval_high"].to_numpy()
     trips["in_training_range"] = predictor.in_range(X)
     if spec.truck == "electric":
-        empty, _ = _vehicle_limits(spec)
         usable = empty.battery_kwh * (spec.soc0 - spec.reserve_soc)
         trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
         trips["covered_on_one_charge"] = trips["energy"] <= usable
@@ -244,19 +250,18 @@ def check_against_physics(result: dict, n: int, seed: int = 1) -> pd.DataFrame:
     """Simulate ``n`` sampled trips of the fleet with the full simulator (same route, day
     weather, payload) beside the surrogate's prediction."""
     from dray.datasets.weather import any_day
-    from dray.physics import Settings, make_vehicle, simulate_batch
+    from dray.physics import Settings, simulate_batch
 
     spec: FleetSpec = result["spec"]
     trips = result["trips"]
     port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
     sample = trips.sample(n=min(n, len(trips)), random_state=seed)
-    kw = {"battery_kwh": spec.battery_kwh, "soc0": spec.soc0} if spec.truck == "electric" else {}
     cases = []
     for t in sample.itertuples(index=False):
         r, _, places = pool[t.route][1][t.direction]
         wx = any_day(port, r, t.direction, int(t.month), int(t.day), spec.seed, t.route,
                      places).weather
-        veh = make_vehicle(spec.truck, config=spec.config, payload_kg=float(t.payload_kg), **kw)
+        veh = spec.vehicle(float(t.payload_kg))
         cases.append((veh, r, wx))
     sims = simulate_batch(cases, Settings(recharge_when_empty=True))
     phys = [s.battery_net_kwh if spec.truck == "electric" else s.fuel_l for s in sims]

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import os
-import tempfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -32,7 +30,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dray.physics.errors import DrayError, DrayUsageError
+from dray.files import atomic_write
+from dray.physics.errors import DrayUsageError
 
 from .export import OutOfRangeError, Predictor, load_model
 
@@ -52,6 +51,7 @@ DEFAULT_GRID = {"distance_km": "10,15,20,25,30,40,50,60,70,80,100,120,140,160,18
 DEFAULT_INPUTS = {"distance_km": 100.0, "payload_kg": 10_000.0, "temp_c": 25.0,
                   "battery_kwh": None, "soc0": 0.9}
 TRIP_ROWS = 200  # rows of the Trip sheet that carry formulas
+FIXED_UNITS = {"wind_mps": "m/s", "wind_from_deg": "deg"}  # fixed inputs that are not axes
 
 
 def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
@@ -105,7 +105,7 @@ class LookupTable:
     def describe_defaults(self) -> str:
         parts = []
         for k, v in self.fixed.items():
-            unit = AXES[k][0] if k in AXES else {"wind_mps": "m/s", "wind_from_deg": "deg"}.get(k, "")
+            unit = AXES[k][0] if k in AXES else FIXED_UNITS.get(k, "")
             parts.append(f"{k}={v:g} {unit}".strip() if isinstance(v, float) else f"{k}={v}")
         return ", ".join(parts)
 
@@ -133,19 +133,24 @@ def _typical_route(port_name: str, index: int, distance_km: float, direction: st
     return r, route_stats(r)
 
 
-def typical_trip_stats(port_name: str, distance_km: float, direction: str, temp_c: float,
-                       vehicle, wind_mps: float, wind_from_deg: float) -> list[dict]:
-    """Statistics of the port's N_ROUTES typical routes of one length under uniform weather."""
-    from dray.physics import Weather
-
+def typical_trip_stats(port_name: str, distance_km: float, direction: str, vehicle,
+                       weather_of) -> list[dict]:
+    """Statistics of the port's N_ROUTES typical routes of one length; ``weather_of(index,
+    route)`` gives each route's Weather."""
     from .features import trip_stats
 
-    wx = Weather(temp_c=temp_c, wind_mps=wind_mps, wind_from_deg=wind_from_deg)
     out = []
     for i in range(N_ROUTES):
         r, rs = _typical_route(port_name, i, float(distance_km), direction)
-        out.append(trip_stats(r, wx, vehicle, rs))
+        out.append(trip_stats(r, weather_of(i, r), vehicle, rs))
     return out
+
+
+def _uniform(temp_c: float, wind_mps: float, wind_from_deg: float):
+    from dray.physics import Weather
+
+    wx = Weather(temp_c=temp_c, wind_mps=wind_mps, wind_from_deg=wind_from_deg)
+    return lambda i, r: wx
 
 
 def typical_energy(predictor: Predictor, port_name: str, distance_km: float, direction: str,
@@ -158,30 +163,26 @@ def typical_energy(predictor: Predictor, port_name: str, distance_km: float, dir
     from dray.datasets.routes import major_places
     from dray.datasets.weather import trip_day
 
-    from .features import from_stats, trip_stats
+    from .features import from_stats
 
     port = load_port(port_name)
     if temp_c is not None:
-        stats = typical_trip_stats(port_name, distance_km, direction, temp_c, vehicle,
-                                   *typical_wind(port))
+        weather_of = _uniform(temp_c, *typical_wind(port))
     else:
-        stats = []
-        for i in range(N_ROUTES):
-            r, rs = _typical_route(port_name, i, float(distance_km), direction)
-            wx = trip_day(port, r, direction, int(month or 1), day_type, 0, i,
-                          major_places(r)).weather
-            stats.append(trip_stats(r, wx, vehicle, rs))
+        def weather_of(i, r):
+            return trip_day(port, r, direction, int(month or 1), day_type, 0, i,
+                            major_places(r)).weather
+    stats = typical_trip_stats(port_name, distance_km, direction, vehicle, weather_of)
     X = from_stats(pd.DataFrame(stats), vehicle.powertrain)
     per = float(np.mean(predictor.predict_per_100km_rowwise(X)))
-    warn = predictor.check_ranges(X)
-    return per, per * float(distance_km) / 100.0, warn
+    return per, per * float(distance_km) / 100.0, predictor.check_ranges(X)
 
 
 def _features(predictor: Predictor, points: pd.DataFrame, fixed: dict) -> pd.DataFrame:
     """Feature rows of grid points (N_ROUTES consecutive rows per point)."""
     from dray.physics import make_vehicle
 
-    from .features import from_stats
+    from .features import from_stats, vehicle_stats
 
     truck = predictor.card["truck"]
     ev = truck == "electric"
@@ -193,15 +194,10 @@ def _features(predictor: Predictor, points: pd.DataFrame, fixed: dict) -> pd.Dat
                            soc0=float(p.soc0) if ev else None)
         key = (float(p.distance_km), float(p.temp_c))
         if key not in base:  # route and weather statistics do not depend on the vehicle
-            base[key] = typical_trip_stats(str(fixed["port"]), key[0], str(fixed["direction"]),
-                                           key[1], veh, float(fixed["wind_mps"]),
-                                           float(fixed["wind_from_deg"]))
-        for st in base[key]:
-            st = dict(st)
-            st.update({"gross_mass_kg": veh.gross_mass_kg, "config": veh.config,
-                       "battery_kwh": veh.battery_kwh if ev else np.nan,
-                       "soc0": veh.soc0 if ev else np.nan})
-            rows.append(st)
+            base[key] = typical_trip_stats(
+                str(fixed["port"]), key[0], str(fixed["direction"]), veh,
+                _uniform(key[1], float(fixed["wind_mps"]), float(fixed["wind_from_deg"])))
+        rows += [{**st, **vehicle_stats(veh)} for st in base[key]]
     return from_stats(pd.DataFrame(rows), truck)
 
 
@@ -245,10 +241,11 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
                  port: str = "savannah", direction: str = "outbound", config: str = "container",
                  defaults: dict | None = None, strict: bool = False) -> LookupTable:
     """Predict every grid point (and every cell centre, to measure the interpolation error)."""
+    from dray.datasets.ports import PORTS
     from dray.physics.errors import check_choice
 
     check_choice("direction", direction, ("outbound", "inbound"))
-    check_choice("port", port, ("savannah", "houston", "seattle_tacoma"))
+    check_choice("port", port, PORTS)
     predictor = load_model(model, truck, model_name)
     truck = predictor.card["truck"]
     spec = parse_grid(None) if grid is None else grid
@@ -310,26 +307,12 @@ def _point_text(row, axes) -> str:
     return ", ".join(f"{k}={row[k]:g}" for k in axes)
 
 
-def _atomic_write(out: Path, write) -> None:
-    out = Path(out)
-    if not out.parent.is_dir():
-        raise DrayError(f"output folder {out.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=out.suffix)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_csv(table: LookupTable, out: Path) -> None:
     df = table.grid.copy()
     for k, v in table.fixed.items():
         df[k] = v
     df["model"] = table.predictor.name
-    _atomic_write(out, lambda p: df.to_csv(p, index=False, float_format="%.17g"))
+    atomic_write(out, lambda p: df.to_csv(p, index=False, float_format="%.17g"))
 
 
 def _col(i: int) -> str:
@@ -418,8 +401,7 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
                    "wind_mps": "the port's annual mean wind speed",
                    "wind_from_deg": "the port's prevailing wind direction (speed-weighted)"
                    }.get(k, AXES.get(k, ("", ""))[1])
-        ds.append([k, v, AXES[k][0] if k in AXES else {"wind_mps": "m/s", "wind_from_deg":
-                                                        "deg"}.get(k, ""), meaning])
+        ds.append([k, v, AXES[k][0] if k in AXES else FIXED_UNITS.get(k, ""), meaning])
     ds.append([])
     iv = card["interval"]
     m = card["metrics"]
@@ -508,7 +490,7 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
         trip.column_dimensions[_col(j)].width = 18
     trip.column_dimensions[_col(c_status)].width = 30
     trip.freeze_panes = trip.cell(hdr + 1, 1)
-    _atomic_write(out, lambda p: _save(wb, p))
+    atomic_write(out, lambda p: _save(wb, p))
 
 
 def write_lookup(table: LookupTable, out: Path) -> None:
@@ -563,4 +545,4 @@ def write_service_workbook(out: Path, url: str = "http://127.0.0.1:8000",
         ws.cell(r, 6, f'=IF(B{r}="","",_xlfn.NUMBERVALUE(_xlfn.WEBSERVICE(G{r}),"."))')
     for j, w in enumerate((16, 16, 16, 14, 12, 14, 110), start=1):
         ws.column_dimensions[_col(j)].width = w
-    _atomic_write(out, lambda p: wb.save(p))
+    atomic_write(out, lambda p: wb.save(p))

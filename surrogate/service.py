@@ -45,7 +45,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from dray.physics.errors import DrayError, DrayWarning
 
-from .export import ModelError, Predictor, load_model
+from .export import ModelError, Predictor, load_model, range_message
 
 MAX_BODY_BYTES = 2_000_000
 MAX_TRIPS = 1000
@@ -117,17 +117,6 @@ def _is_json_type(content_type: bytes) -> bool:
         return False
     sub = msg.get_content_subtype()
     return sub == "json" or sub.endswith("+json")
-
-
-def _range_messages(card: dict, idx: np.ndarray, x: np.ndarray) -> list[str]:
-    """The range warnings of Predictor.check_ranges for the features ``idx`` of the row ``x``."""
-    msgs = []
-    for i in idx:
-        f = card["features"][i]
-        lo, hi, v = f["train_min"], f["train_max"], x[i]
-        msgs.append(f"{f['name']} = {v:.4g} {f['unit']} is outside the training range "
-                    f"{lo:.4g}..{hi:.4g} {f['unit']}")
-    return msgs
 
 
 class _FastModel:
@@ -210,7 +199,8 @@ class _FastPredict:
         if not np.isfinite(x).all():
             return None
         bad = (x < fm.lo) | (x > fm.hi)
-        warns = _range_messages(fm.m.card, np.flatnonzero(bad), x) if bad.any() else []
+        warns = ([range_message(fm.m.card["features"][i], x[i]) for i in np.flatnonzero(bad)]
+                 if bad.any() else [])
         if warns and strict:
             return None
         out = fm.run(None, {fm.input: x.astype(np.float32).reshape(1, -1)})[0].reshape(-1)
