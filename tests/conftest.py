@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import os
 import subprocess
 import sys
 import time
@@ -12,20 +11,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = Path(os.environ.get("DRAY_REFERENCE", ROOT.parent / "shared" / "reference"))
-CYCLES = REFERENCE / "cycles"
+CYCLES = ROOT / "tests" / "data" / "cycles"  # T3CO reference cycles, BSD-3-Clause (LICENSE-T3CO)
 EXAMPLES = ROOT / "examples"
 
 
 def cycle_files() -> list[Path]:
-    return sorted(CYCLES.glob("*.csv")) if CYCLES.is_dir() else []
+    return sorted(CYCLES.glob("*.csv"))
 
 
 @pytest.fixture
 def cycles_dir() -> Path:
-    if not CYCLES.is_dir():
-        pytest.skip(f"reference drive cycles not found at {CYCLES} (../shared/reference is "
-                    "outside the repository; set DRAY_REFERENCE to use another copy)")
     return CYCLES
 
 
