@@ -1,13 +1,14 @@
 # dray: two commands do all the set-up on a fresh machine (see README):
 #   make demo   -- create .venv, install, run the main job on built-in defaults
 #   make test   -- create .venv, install, run the test suite
+# (make test-fast: the unit tests only, without the tests marked slow; under a minute)
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python
 DRAY    = $(VENV)/bin/dray
 STAMP   = $(VENV)/.installed
 
-.PHONY: demo test install lint bench clean
+.PHONY: demo test test-fast install lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -41,6 +42,9 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -124,8 +124,7 @@ def parity_plots(results: dict[str, tuple[np.ndarray, np.ndarray, str]], out: Pa
     return files
 
 
-def validate(model_dir: str | Path, data: str | Path, baselines_from: dict | None = None,
-             report_dir: Path | None = None) -> list[dict]:
+def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = None) -> list[dict]:
     """Validate every model in ``model_dir`` on the dataset ``data``.
 
     Baselines are the ones fitted at training time (stored in the cards), so

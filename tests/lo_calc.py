@@ -21,6 +21,8 @@ from pathlib import Path
 
 import uno
 from com.sun.star.beans import PropertyValue
+from com.sun.star.connection import NoConnectException
+from com.sun.star.lang import DisposedException
 
 FULL_UPDATE = 3  # com.sun.star.document.UpdateDocMode.FULL_UPDATE
 
@@ -58,6 +60,7 @@ def main() -> None:
              f"-env:UserInstallation={_profile(Path(tmp) / 'profile', book.parent)}",
              f"--accept=pipe,name={pipe};urp;"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        desktop = None
         try:
             local = uno.getComponentContext()
             resolver = local.ServiceManager.createInstanceWithContext(
@@ -68,7 +71,7 @@ def main() -> None:
                     ctx = resolver.resolve(f"uno:pipe,name={pipe};urp;"
                                            "StarOffice.ComponentContext")
                     break
-                except Exception:
+                except NoConnectException:  # not listening on the pipe yet
                     if time.time() > deadline or proc.poll() is not None:
                         raise SystemExit("LibreOffice did not start") from None
                     time.sleep(0.2)
@@ -93,13 +96,15 @@ def main() -> None:
             print(json.dumps({"cells": out}))
         finally:
             try:
-                desktop.terminate()
-            except Exception:
+                if desktop is not None:
+                    desktop.terminate()
+            except DisposedException:  # the office quit before answering the call
                 pass
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            finally:
+                try:
+                    proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
 
 
 if __name__ == "__main__":

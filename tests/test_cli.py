@@ -9,6 +9,9 @@ import pytest
 
 from .conftest import EXAMPLES, run_dray
 
+# every test runs the CLI through its entry point (a subprocess)
+pytestmark = pytest.mark.slow
+
 ROUTE = str(EXAMPLES / "tacoma_port_to_plateau_dc.geojson")
 
 

@@ -176,6 +176,7 @@ def test_datasets_unknown_spec_and_set():
 
 
 # --------------------------------------------------------------------------- builds
+@pytest.mark.slow
 def test_datasets_same_spec_and_seed_give_identical_bytes(tmp_path):
     spec = load_spec(SMALL)
     m1 = build_dataset(spec, tmp_path / "a")
@@ -191,6 +192,7 @@ def test_datasets_same_spec_and_seed_give_identical_bytes(tmp_path):
     assert read_manifest(tmp_path / "a")["param_hashes"]["electric_tractor"]
 
 
+@pytest.mark.slow
 def test_datasets_build_rerun_matches_row_for_row(tmp_path):
     """Re-simulating a stored partition gives the stored energies."""
     from dray.datasets.build import PartitionTask, simulate_partition
@@ -204,6 +206,7 @@ def test_datasets_build_rerun_matches_row_for_row(tmp_path):
                                   again[cols])
 
 
+@pytest.mark.slow
 def test_datasets_killed_build_resumes_without_loss_or_duplicates(tmp_path):
     spec = str(SPECS / "resume.toml")
     ref = tmp_path / "ref"
@@ -240,6 +243,7 @@ def test_datasets_killed_build_resumes_without_loss_or_duplicates(tmp_path):
 
 
 
+@pytest.mark.slow
 def test_datasets_dask_cluster_build_equals_local(tmp_path):
     pytest.importorskip("distributed")
     from dray.datasets.cluster import local_cluster
@@ -269,12 +273,17 @@ def test_datasets_bad_out_and_scheduler(tmp_path):
     with pytest.raises(BuildError, match="must be an address like tcp://HOST:PORT"):
         build_dataset(spec, tmp_path / "x", scheduler="localhost:1")
     assert not (tmp_path / "x").exists()
-    other = load_spec(SMALL, seed=123)
+
+
+@pytest.mark.slow
+def test_datasets_resume_refuses_another_design(tmp_path):
+    spec, other = load_spec(SMALL), load_spec(SMALL, seed=123)
     build_dataset(spec, tmp_path / "done")
     with pytest.raises(BuildError, match="holds another design"):
         build_dataset(other, tmp_path / "done", resume=True)
 
 
+@pytest.mark.slow
 def test_datasets_unreachable_scheduler_leaves_nothing(tmp_path):
     port = free_port()
     p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"),
@@ -294,6 +303,7 @@ def findings(tmp_path_factory):
     return out, df
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("truck", ["electric", "diesel"])
 def test_datasets_finding_winter_above_summer(findings, truck):
     df = findings[1]
@@ -301,18 +311,21 @@ def test_datasets_finding_winter_above_summer(findings, truck):
     assert d["winter"] > 1.03 * d["summer"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("truck", ["electric", "diesel"])
 def test_datasets_finding_seattle_above_gulf_and_atlantic(findings, truck):
     d = findings[1][lambda x: x.truck == truck].groupby("port").energy.mean()
     assert d["seattle_tacoma"] > max(d["savannah"], d["houston"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("truck", ["electric", "diesel"])
 def test_datasets_finding_outbound_above_inbound(findings, truck):
     d = findings[1][lambda x: x.truck == truck].groupby("direction").energy.mean()
     assert d["outbound"] > 1.02 * d["inbound"]
 
 
+@pytest.mark.slow
 def test_datasets_finding_btms_heating_dominates_cold_days(findings):
     df = findings[1]
     cold = df[(df.truck == "electric") & (df.season == "winter") & (df.day_type == "cold")]
@@ -322,6 +335,7 @@ def test_datasets_finding_btms_heating_dominates_cold_days(findings):
     assert comp["aux_btms_heater_kwh"] / comp.sum() > 0.35
 
 
+@pytest.mark.slow
 def test_datasets_report_and_describe_cli(findings, tmp_path):
     out, df = findings
     p = run_dray("dataset", "describe", str(out), "--json")
@@ -341,6 +355,7 @@ def test_datasets_report_and_describe_cli(findings, tmp_path):
         assert (tmp_path / "rep" / f).stat().st_size > 500
 
 
+@pytest.mark.slow
 def test_datasets_cli_bad_spec_and_out(tmp_path):
     p = run_dray("dataset", "build", "--spec", "nope", "--out", str(tmp_path / "o"))
     assert p.returncode == 2 and p.stderr.startswith("dray: error: unknown spec 'nope'")
@@ -349,6 +364,7 @@ def test_datasets_cli_bad_spec_and_out(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_datasets_user_routes_replace_the_generated_ones(tmp_path):
     from .conftest import EXAMPLES
 

@@ -14,6 +14,9 @@ from dray.surrogate.fleet import KM_PER_MILE, YEAR, FleetSpec, check_against_phy
 
 from .conftest import run_dray
 
+# fleet-months of surrogate trips, full-simulator checks and the CLI (subprocess): seconds each
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def electric_fleet():

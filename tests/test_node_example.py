@@ -30,6 +30,8 @@ from dray.surrogate.predict import UNITS
 
 from .conftest import EXAMPLES, ROOT
 
+pytestmark = pytest.mark.slow  # runs node (and npm on a cold cache)
+
 NODE_EXAMPLE = EXAMPLES / "node"
 PREDICT_JS = NODE_EXAMPLE / "predict.js"
 MODELS = ROOT / "models"

@@ -38,6 +38,7 @@ def _post(port, path, obj):
     return _req(port, "POST", path, body, {"Content-Type": "application/json"})
 
 
+@pytest.mark.slow
 def test_service_predict_equals_cli(server):
     route = json.loads(TACOMA.read_text())
     st, data = _post(server, "/v1/predict", {"trips": [
@@ -55,6 +56,7 @@ def test_service_predict_equals_cli(server):
         assert p["model"] == ref["model"]
 
 
+@pytest.mark.slow
 def test_service_feature_rows_and_models(server):
     st, data = _get(server, "/v1/models")
     assert st == 200
@@ -67,6 +69,7 @@ def test_service_feature_rows_and_models(server):
     assert json.loads(data)["predictions"][0]["fuel_l"] > 0
 
 
+@pytest.mark.slow
 def test_service_energy_as_bare_number(server):
     st, data = _get(server, "/v1/energy?truck=electric&port=houston&distance_km=120&"
                             "payload_kg=12000&month=1&day_type=cold")
@@ -78,6 +81,7 @@ def test_service_energy_as_bare_number(server):
     assert float(data2.decode()) == pytest.approx(value / 1.2, rel=0.02)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("body, status, match", [
     (b"{not json", 422, b"JSON"),
     ({"trips": [{"truck": "tram", "features": {}}]}, 422, b"truck"),
@@ -96,6 +100,7 @@ def test_service_bad_requests_are_4xx_and_server_keeps_serving(server, body, sta
     assert _get(server, "/healthz")[0] == 200
 
 
+@pytest.mark.slow
 def test_service_huge_body_is_refused(server):
     big = b'{"trips": [' + b" " * 3_000_000 + b"]}"
     st, data = _post(server, "/v1/predict", big)
@@ -103,6 +108,7 @@ def test_service_huge_body_is_refused(server):
     assert _get(server, "/healthz")[0] == 200
 
 
+@pytest.mark.slow
 def test_service_energy_bad_query(server):
     st, data = _get(server, "/v1/energy?distance_km=900")
     assert st == 422
@@ -191,6 +197,7 @@ def test_fast_path_answers_equal_the_fastapi_route(apps, rows, fast):
     assert out["route"] == "features" and out["fuel_l"] > 0 and out["warnings"] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mutate, status, match", [
     (lambda r: dict(r, soc0="lots"), 422, b"soc0"),  # a wrong-typed feature value
     (lambda r: dict(r, soc0=None), 422, b"soc0"),
@@ -210,6 +217,7 @@ def test_fast_path_refusals_are_4xx_with_a_message(server, rows, fast, mutate, s
     assert _get(server, "/healthz")[0] == 200
 
 
+@pytest.mark.slow
 def test_fast_path_strict_out_of_range_is_422(server, rows):
     row = dict(rows["electric"], gross_mass_kg=1e6)
     st, data = _post(server, "/v1/predict", {"trips": [{"features": row, "strict": True}]})
@@ -219,6 +227,7 @@ def test_fast_path_strict_out_of_range_is_422(server, rows):
     assert json.loads(data)["predictions"][0]["warnings"][0].startswith("gross_mass_kg = 1e+06")
 
 
+@pytest.mark.slow
 def test_one_connection_mixes_fast_and_fastapi_requests(server, rows):
     ok = json.dumps({"trips": [{"features": rows["electric"]}]})
     route = json.dumps({"trips": [{"route": json.loads(TACOMA.read_text()), "temp_c": 12.0}]})
@@ -244,6 +253,7 @@ def test_body_limit_holds_without_content_length(fast_path):
     assert st == 413 and b"exceeds the limit of 1000 bytes" in data
 
 
+@pytest.mark.slow
 def test_serve_with_two_workers_answers_as_one(server, rows):
     route = json.loads(TACOMA.read_text())
     bodies = [{"trips": [{"truck": "electric", "features": rows["electric"]}]},
@@ -257,6 +267,7 @@ def test_serve_with_two_workers_answers_as_one(server, rows):
         assert _post(port, "/v1/predict", b"{not json")[0] == 422
 
 
+@pytest.mark.slow
 def test_serve_workers_out_of_range_is_a_usage_error():
     r = run_dray("serve", "--workers", "0")
     assert r.returncode == 2 and "--workers 0" in r.stderr

@@ -21,6 +21,8 @@ import pytest
 
 from .conftest import ROOT, dray_server, run_dray
 
+pytestmark = pytest.mark.slow  # the CLI, dray serve and LibreOffice, all subprocesses
+
 LO_CALC = ROOT / "tests" / "lo_calc.py"
 SYSTEM_PY = "/usr/bin/python3"
 PACKAGES = ["libreoffice-calc-nogui", "python3-uno"]

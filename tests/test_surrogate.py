@@ -51,6 +51,7 @@ def test_surrogate_features_same_for_rows_and_trips():
     assert "battery_kwh" not in feature_names("diesel")
 
 
+@pytest.mark.slow
 def test_surrogate_train_exports_contract_and_cards(trained):
     root, rep = trained
     idx = json.loads((root / "models" / "models.json").read_text())
@@ -72,6 +73,7 @@ def test_surrogate_train_exports_contract_and_cards(trained):
     assert (root / "models" / "report" / "electric_mlp_parity.png").is_file()
 
 
+@pytest.mark.slow
 def test_surrogate_onnx_equals_python_model(trained, tmp_path):
     """onnxruntime reproduces the in-Python model to float32 tolerance."""
     from dray.surrogate.models import GBMRegressor, MLPRegressor
@@ -93,6 +95,7 @@ def test_surrogate_onnx_equals_python_model(trained, tmp_path):
         assert np.allclose(np.exp(onnx_log), py, rtol=onnx_tolerance(est), atol=0)
 
 
+@pytest.mark.slow
 def test_surrogate_beats_constant_baseline(trained):
     _, rep = trained
     for m in rep["models"]:
@@ -101,6 +104,7 @@ def test_surrogate_beats_constant_baseline(trained):
         assert ho["r2"] > 0.9
 
 
+@pytest.mark.slow
 def test_surrogate_gbm_is_monotone_in_mass(trained):
     root, _ = trained
     r = read_geojson(TACOMA)
@@ -112,6 +116,7 @@ def test_surrogate_gbm_is_monotone_in_mass(trained):
     assert all(b >= a for a, b in zip(preds, preds[1:], strict=False))
 
 
+@pytest.mark.slow
 def test_surrogate_tampered_model_is_refused(trained, tmp_path):
     root, _ = trained
     d = tmp_path / "m"
@@ -126,6 +131,7 @@ def test_surrogate_tampered_model_is_refused(trained, tmp_path):
     assert p.returncode == 1 and "Traceback" not in p.stderr and "sha256" in p.stderr
 
 
+@pytest.mark.slow
 def test_surrogate_out_of_range_is_flagged_and_strict_refuses(trained):
     from dray.surrogate.predict import predict
 
@@ -138,6 +144,7 @@ def test_surrogate_out_of_range_is_flagged_and_strict_refuses(trained):
         predict(TACOMA, truck="electric", temp_c=-30.0, model=root / "models", strict=True)
 
 
+@pytest.mark.slow
 def test_surrogate_predict_cli_json_and_compare(trained):
     root, _ = trained
     p = run_dray("predict", str(TACOMA), "--model", str(root / "models"), "--json",
@@ -154,6 +161,7 @@ def test_surrogate_predict_cli_json_and_compare(trained):
     assert p.returncode == 0 and " L (" in p.stdout
 
 
+@pytest.mark.slow
 def test_surrogate_predict_many_routes(trained, tmp_path):
     root, _ = trained
     for f in EXAMPLES.glob("*.geojson"):
@@ -164,6 +172,7 @@ def test_surrogate_predict_many_routes(trained, tmp_path):
     assert len(lines) == 2 and {x["route"] for x in lines} == {f.stem for f in EXAMPLES.glob("*.geojson")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, match", [
     (["predict", "nope.geojson"], "route file not found"),
     (["predict", str(TACOMA), "--model", "/nonexistent"], "model folder not found"),
@@ -176,6 +185,7 @@ def test_surrogate_predict_bad_input(args, match):
     assert match in p.stderr
 
 
+@pytest.mark.slow
 def test_surrogate_validate_cli_json(trained):
     root, _ = trained
     p = run_dray("surrogate", "validate", str(root / "models"), "--data", str(root / "holdout"),
@@ -210,6 +220,7 @@ def test_surrogate_shipped_models_verify_and_agree_with_physics(truck):
     assert out[key] == pytest.approx(phys, rel=0.08)
 
 
+@pytest.mark.slow
 def test_surrogate_shipped_models_meet_accuracy_on_the_holdout_design(tmp_path):
     """Issue 4: on the `holdout` design (never trained on), electric trip-energy MAPE <= 2 % and
     P95 <= 5 %, diesel fuel MAPE <= 2 %, and at least 5x lower MAPE than the constant-per-km
@@ -230,6 +241,7 @@ def test_surrogate_shipped_models_meet_accuracy_on_the_holdout_design(tmp_path):
         assert 0.75 <= r["interval_coverage"] <= 0.97
 
 
+@pytest.mark.slow
 def test_surrogate_validate_writes_markdown_json_and_plots(trained, tmp_path):
     root, _ = trained
     p = run_dray("surrogate", "validate", str(root / "models"), "--data", str(root / "holdout"),
@@ -242,6 +254,7 @@ def test_surrogate_validate_writes_markdown_json_and_plots(trained, tmp_path):
     assert (tmp_path / "rep" / "diesel_gbm_parity.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_surrogate_model_needing_an_unknown_feature_is_a_clear_error(trained, tmp_path):
     from dray.surrogate.export import ModelError as ME
 
