@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dray.physics.errors import DrayError
+from dray.physics.errors import BuildError
 
 from .design import Spec, design_table
 from .ports import load_port
@@ -47,10 +47,6 @@ from .weather import trip_day
 
 FORMAT = 1
 PART_DIR = "parts"
-
-
-class BuildError(DrayError):
-    pass
 
 
 @dataclass(frozen=True)
@@ -220,13 +216,14 @@ def write_partition(df: pd.DataFrame, path: Path) -> str:
 
 def param_hashes() -> dict[str, str]:
     from dray.physics import load_cell, load_road_load, load_truck
-    from dray.physics.params import DATA, _digest
+    from dray.physics.sourced import DATA, digest
 
     from .ports import PORTS
 
     return {"electric_tractor": load_truck("electric").digest,
             "diesel_tractor": load_truck("diesel").digest, "cell": load_cell().digest,
-            "road_load": load_road_load().digest, "drivers": _digest(DATA / "drivers.toml"),
+            "road_load": load_road_load().digest, "drivers": digest(DATA / "drivers.toml"),
+            "motion": digest(DATA / "motion.toml"),
             **{f"port_{p}": load_port(p).digest for p in PORTS}}
 
 

@@ -13,11 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dray.physics.errors import ParameterError, did_you_mean
-from dray.physics.params import Array, _digest, _known, _read_toml, _section
+from dray.physics.errors import ParameterError
+from dray.physics.sourced import Array, digest, known_sections, read_toml, section
+
+from .vocabulary import PORTS as PORTS  # the port names, re-exported
+from .vocabulary import Port as PortName
 
 DATA = resources.files("dray.datasets") / "data"
-PORTS = ("savannah", "houston", "seattle_tacoma")
 
 
 @dataclass(frozen=True)
@@ -80,15 +82,12 @@ class Port:
 
 
 def load_port(name: str, path: str | Path | None = None) -> Port:
-    """Load a port parameter set by name (``savannah``, ``houston``, ``seattle_tacoma``) or file."""
+    """Load a port parameter set by name (a :class:`~dray.datasets.vocabulary.Port`) or file."""
     if path is None:
-        if name not in PORTS:
-            raise ParameterError(f"unknown port '{name}'{did_you_mean(name, PORTS)}; valid: "
-                                 f"{', '.join(PORTS)}")
-        p = DATA / "ports" / f"{name}.toml"
+        p = DATA / "ports" / f"{PortName.check(name, ParameterError)}.toml"
     else:
         p = Path(path)
-    d = _read_toml(p)
-    _known(d, ["port", "terrain"], str(p))
-    return Port(port=_section(PortInfo, d.get("port"), "port"),
-                terrain=_section(Terrain, d.get("terrain"), "terrain"), digest=_digest(p))
+    d = read_toml(p)
+    known_sections(d, ["port", "terrain"], str(p))
+    return Port(port=section(PortInfo, d.get("port"), "port"),
+                terrain=section(Terrain, d.get("terrain"), "terrain"), digest=digest(p))

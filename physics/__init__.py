@@ -7,7 +7,12 @@ Public API::
     Weather, load_truck, load_cell, load_driver, load_road_load
     performance_table
 
-See ``../shared/design/physics.md`` for the specification.
+Structure: one module per component (``road``, ``tyre``, ``driver``, ``motion``,
+``electric``, ``battery``, ``btms``, ``electric_aux``, ``engine``, ``amt``,
+``diesel_aux``), each with its equations, parameter section, packing into its
+record and step functions; ``loop_electric`` / ``loop_diesel`` step them in a
+fixed order; ``glossary`` names every variable and builds the records.  The
+documentation site (``make docs``) renders the model from these modules.
 """
 
 from .errors import (

@@ -1,14 +1,15 @@
 """One place that decides how physics functions are compiled.
 
-All component functions are scalar, side-effect free and written so numba can
-compile them (``njit``); the simulation kernel inlines them into one loop.
-They stay callable from Python with plain floats for tests and exploration.
+Component functions are scalar and written so numba can compile them
+(``njit``); the powertrains' step loops inline them.  Pure equations stay
+callable from Python with plain floats for tests and exploration; functions
+that read or write records take numpy record arrays' elements.
 
 Compiled code is cached on disk.  numba invalidates a cached function only
 when its *own* file changes, not when a component it inlines from another
 file does, so the cache lives in a folder named after a hash of the physics
-modules with compiled code (and the kernel's index layout): any edit to them
-gets a fresh cache.  The folder is
+modules with compiled code (and of the glossary, which shapes the records): any edit
+to them gets a fresh cache.  The folder is
 ``$NUMBA_CACHE_DIR/dray-<hash>`` or ``~/.cache/dray/numba-<hash>``.
 """
 
@@ -23,11 +24,12 @@ from numba import njit as _njit
 
 
 def _source_hash() -> str:
-    """Hash of every physics module with compiled code, and of the kernel's index layout."""
+    """Hash of every physics module with compiled code (and of the glossary, which shapes
+    the records)."""
     h = hashlib.sha256()
     for f in sorted(Path(__file__).parent.glob("*.py")):
         text = f.read_bytes()
-        if f.name != "layout.py" and b"@jit" not in text and b"@njit" not in text:
+        if f.name != "glossary.py" and b"@jit" not in text and b"@njit" not in text:
             continue
         h.update(f.name.encode())
         h.update(text)

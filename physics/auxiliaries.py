@@ -1,4 +1,10 @@
-"""Duty-cycle auxiliary loads (Gao et al. 2014), physics.md section 7.
+"""Duty-cycle auxiliary loads (Gao et al. 2014): the switching shared by both trucks.
+
+Z. Gao, T. LaClair, C. S. Daw, D. E. Smith, O. Franzese, "Fuel consumption
+and cost savings of Class 8 heavy-duty trucks powered by natural gas",
+Transportation Research Record 2014 (the duty-cycle auxiliary model: each
+item's power, period and duty).  The truck-specific loads are the components
+``dray.physics.electric_aux`` and ``dray.physics.diesel_aux``.
 
 Each auxiliary switches on for ``duty * period`` seconds of every period
 (fixed phase per item, so runs are reproducible and the transient peaks of
@@ -26,12 +32,15 @@ Air-brake compressor duty rises from the nominal 5 % at 20 degC to 12 % at
 from __future__ import annotations
 
 from ._jit import jit
-from .interp import interp1
 
 
 @jit
 def duty_on(t, period, duty, phase):
-    """1.0 while a periodic item is on at time t, else 0.0 (duty in 0..1)."""
+    """1.0 while a periodic item is on at time ``t`` [s], else 0.0.
+
+    ``period`` [s], ``duty`` and ``phase`` [share of the period, 0..1]: on
+    while ``((t + phase * period) mod period) / period < duty``.
+    """
     if duty >= 1.0:
         return 1.0
     if duty <= 0.0:
@@ -43,20 +52,9 @@ def duty_on(t, period, duty, phase):
 
 @jit
 def duty_for_average(p_avg, p_on):
-    """Duty cycle that gives time-averaged power p_avg from an item drawing p_on when on."""
+    """Duty cycle [1] giving time-averaged power ``p_avg`` [W] from an item drawing ``p_on``
+    [W] when on: p_avg / p_on, clipped to 0..1."""
     if p_on <= 0.0:
         return 0.0
     d = p_avg / p_on
     return 1.0 if d > 1.0 else (0.0 if d < 0.0 else d)
-
-
-@jit
-def hvac_average_power(t_amb_c, temps, loads):
-    return interp1(t_amb_c, temps, loads)
-
-
-@jit
-def periodic_power(t, p_on, period, duty, phase):
-    return p_on * duty_on(t, period, duty, phase)
-
-

@@ -1,6 +1,6 @@
-"""Battery pack: first-order equivalent circuit, lumped cell/housing thermal, BTMS.
+"""Battery component: first-order equivalent circuit and lumped cell/housing thermal model.
 
-Cell equations (physics.md section 6, positive current discharges)::
+Cell equations (positive current discharges)::
 
     dV_RC/dt = -V_RC / (R1 C1) + I / C1
     V        = V_oc(SoC) - R0 I - V_RC
@@ -12,17 +12,34 @@ Cell equations (physics.md section 6, positive current discharges)::
 All cells are identical, so the pack is ``series x parallel`` copies of one
 cell.  The RC state is advanced with the exact exponential for a current held
 over the step (unconditionally stable); SoC by coulomb counting.  R0 and R1
-follow Arrhenius in cell temperature.
+follow Arrhenius in cell temperature.  The BTMS heat ``Qdot`` comes from the
+BTMS component (``dray.physics.btms``).
+
+Parameters: the cell file (record ``battery.params``, tables
+:class:`CellTables`) and the truck file's [battery] section; state
+``battery.state``.  References: Chen et al. 2020, J. Electrochem. Soc. 167
+080534 (LG M50 OCV; PyBaMM parameter set "Chen2020"); G. L. Plett, *Battery
+Management Systems* vol. 1 (2015), ch. 2 (equivalent circuit, exact RC
+update); HPPC identifications of 5 Ah NMC-811 21700 cells (Batteries 2025,
+11(8), 313) for R0, R1, C1; D. Bernardi et al., J. Electrochem. Soc. 132
+(1985) 5 (irreversible heat I (V_oc - V)).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
+from dataclasses import dataclass
 
 import numpy as np
 
 from ._jit import jit
+from .errors import ParameterError
 from .interp import interp1
+from .sourced import Array, increasing, same_len
+
+CellTables = namedtuple("CellTables", "ocv_soc ocv_v ecm_soc r0_ohm r1_ohm c1_f derate_temp_c "
+                                      "derate_factor")
 
 R_GAS = 8.314462618
 
@@ -46,17 +63,20 @@ def chen2020_ocv(soc, z0: float = 0.021019360050782032):
 
 @jit
 def arrhenius(t_k, ea, t_ref_k):
-    """Arrhenius factor exp(Ea/R (1/T - 1/T_ref)) (> 1 below T_ref)."""
+    """Arrhenius factor exp(Ea/R (1/T - 1/T_ref)) (> 1 below T_ref); ``t_k``, ``t_ref_k``
+    [K], ``ea`` [J/mol]."""
     return math.exp(ea / R_GAS * (1.0 / t_k - 1.0 / t_ref_k))
 
 
 @jit
-def cell_parameters(soc, t_k, ocv_soc, ocv_v, ecm_soc, r0_tab, r1_tab, c1_tab, ea0, ea1, t_ref_k):
-    """V_oc, R0, R1, C1 of one cell at SoC and temperature."""
-    voc = interp1(soc, ocv_soc, ocv_v)
-    r0 = interp1(soc, ecm_soc, r0_tab) * arrhenius(t_k, ea0, t_ref_k)
-    r1 = interp1(soc, ecm_soc, r1_tab) * arrhenius(t_k, ea1, t_ref_k)
-    c1 = interp1(soc, ecm_soc, c1_tab)
+def cell_parameters(p, tab, soc, t_k):
+    """V_oc [V], R0, R1 [ohm], C1 [F] of one cell at ``soc`` [1] and temperature ``t_k`` [K]."""
+    voc = interp1(soc, tab.ocv_soc, tab.ocv_v)
+    r0 = interp1(soc, tab.ecm_soc, tab.r0_ohm) * arrhenius(t_k, p.activation_r0_j_per_mol,
+                                                           p.reference_temp_k)
+    r1 = interp1(soc, tab.ecm_soc, tab.r1_ohm) * arrhenius(t_k, p.activation_r1_j_per_mol,
+                                                           p.reference_temp_k)
+    c1 = interp1(soc, tab.ecm_soc, tab.c1_f)
     return voc, r0, r1, c1
 
 
@@ -126,29 +146,14 @@ def rc_step(vrc, i, r1, c1, dt):
 
 
 @jit
-def btms_mode(mode, t_cell_k, heat_on_k, heat_off_k, cool_on_k, cool_off_k):
-    """Thermostat with hysteresis: 0 off, 1 heating, 2 cooling."""
-    if mode == 1:
-        if t_cell_k >= heat_off_k:
-            mode = 0
-    elif mode == 2:
-        if t_cell_k <= cool_off_k:
-            mode = 0
-    if mode == 0:
-        if t_cell_k < heat_on_k:
-            mode = 1
-        elif t_cell_k > cool_on_k:
-            mode = 2
-    return mode
+def thermal_step(p, t_cell, t_h, q_cell, t_amb, q_btms, dt):
+    """Advance cell and housing temperatures [K] by ``dt`` [s] (explicit, sub-stepped for stability).
 
-
-@jit
-def thermal_step(t_cell, t_h, q_cell, t_amb, n_cells, c_cell, r_th, c_h, r_h_amb, q_btms, dt):
-    """Advance cell and housing temperatures by dt (explicit, sub-stepped for stability).
-
-    ``q_cell`` is the heat generated per cell [W], ``q_btms`` the net BTMS heat
-    into the housing [W] (heating positive, cooling negative).
+    ``q_cell`` is the heat generated per cell [W], ``t_amb`` [K], ``q_btms``
+    the net BTMS heat into the housing [W] (heating positive, cooling negative).
     """
+    n_cells, c_cell, r_th = p.n_cells, p.cell_heat_capacity_j_per_k, p.cell_to_housing_k_per_w
+    c_h, r_h_amb = p.housing_heat_capacity_j_per_k, p.housing_to_ambient_k_per_w
     tau = min(c_cell * r_th, c_h / (n_cells / r_th + 1.0 / r_h_amb))
     nsub = int(dt / (0.2 * tau)) + 1
     h = dt / nsub
@@ -159,3 +164,198 @@ def thermal_step(t_cell, t_h, q_cell, t_amb, n_cells, c_cell, r_th, c_h, r_h_amb
         t_cell += h * d_cell
         t_h += h * d_h
     return t_cell, t_h
+
+
+# --------------------------------------------------------------------------- step
+@jit
+def start(p, st):
+    """Departure: the initial SoC, the RC element relaxed, the pack at its parked temperature."""
+    st.soc = p.soc_initial
+    st.rc_voltage_v = 0.0
+    st.cell_temp_k = p.cell_temp0_k
+    st.housing_temp_k = p.housing_temp0_k
+    st.soc_lowest = st.soc
+    st.cell_temp_highest_k = st.cell_temp_k
+    st.depleted = False
+
+
+@jit
+def limits(p, tab, st):
+    """This step's cell parameters and the pack's discharge/charge power limits [W]."""
+    voc, r0, r1, c1 = cell_parameters(p, tab, st.soc, st.cell_temp_k)
+    st.ocv_v, st.r0_ohm, st.r1_ohm, st.c1_f = voc, r0, r1, c1
+    st.charge_current_max_a = p.current_charge_max_a * interp1(st.cell_temp_k - 273.15,
+                                                               tab.derate_temp_c,
+                                                               tab.derate_factor)
+    p_dis_cell, p_chg_cell = power_limits(voc, st.rc_voltage_v, r0, p.voltage_min_v,
+                                          p.voltage_max_v, p.current_discharge_max_a,
+                                          st.charge_current_max_a)
+    st.discharge_power_max_w = p_dis_cell * p.n_cells
+    st.charge_power_max_w = p_chg_cell * p.n_cells
+
+
+@jit
+def empty(p, st, led, p_aux, recharge):
+    """Is the pack empty (no power left past the auxiliaries, or at the SoC floor)?
+
+    With ``recharge`` the pack is recharged to the departure SoC (a virtual
+    charge stop, counted) and the step is repeated: returns (empty, repeat).
+    """
+    if st.discharge_power_max_w - p_aux <= 0.0 or st.soc <= p.soc_floor:
+        st.depleted = True
+        if not recharge:
+            return True, False
+        led.n_recharges += 1.0
+        st.soc = p.soc_initial
+        return True, True
+    return False, False
+
+
+@jit
+def deliver(p, st, led, p_batt, t_amb, q_btms, dt):
+    """Draw ``p_batt`` [W] at the terminals for ``dt`` [s]: current, voltage, SoC, RC, heat.
+
+    Within the current window the current is the root of the terminal-power
+    equation; beyond it the current is clipped and the gap is booked as
+    shortfall.  The ledger gets the chemical energy V_oc I dt and the heat.
+    """
+    n_cells = p.n_cells
+    voc, vrc, r0 = st.ocv_v, st.rc_voltage_v, st.r0_ohm
+    i_lo, i_hi = current_limits(voc, vrc, r0, p.voltage_min_v, p.voltage_max_v,
+                                p.current_discharge_max_a, st.charge_current_max_a)
+    i_cell, limited = current_for_power(p_batt / n_cells, voc, vrc, r0, i_lo, i_hi)
+    v_cell = voc - vrc - r0 * i_cell
+    p_term = v_cell * i_cell * n_cells
+    if limited:
+        led.shortfall_j += (p_batt - p_term) * dt
+    q_cell = i_cell * (voc - v_cell)
+    st.soc -= i_cell * dt / p.capacity_as
+    st.rc_voltage_v = rc_step(vrc, i_cell, st.r1_ohm, st.c1_f, dt)
+    st.cell_temp_k, st.housing_temp_k = thermal_step(p, st.cell_temp_k, st.housing_temp_k,
+                                                     q_cell, t_amb, q_btms, dt)
+    st.current_a = i_cell * p.n_parallel
+    st.voltage_v = v_cell * n_cells / p.n_parallel
+    if st.soc < st.soc_lowest:
+        st.soc_lowest = st.soc
+    if st.cell_temp_k > st.cell_temp_highest_k:
+        st.cell_temp_highest_k = st.cell_temp_k
+    e_chem = voc * i_cell * n_cells * dt
+    led.source_j += e_chem
+    if e_chem > 0.0:
+        led.battery_out_j += e_chem
+    else:
+        led.battery_in_j -= e_chem
+    led.battery_loss_j += q_cell * n_cells * dt
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class CellSpec:
+    """Cell file [cell]: datasheet values and the BMS current limits."""
+
+    chemistry: str
+    capacity_ah: float
+    mass_kg: float
+    voltage_min_v: float
+    voltage_max_v: float
+    current_discharge_max_a: float
+    current_charge_max_a: float
+    charge_derate_temp_degc: Array
+    charge_derate_factor: Array
+    heat_capacity_j_per_k: float
+    energy_nominal_wh: float
+
+    def _validate(self, where: str) -> None:
+        increasing(where, "charge_derate_temp_degc", self.charge_derate_temp_degc)
+        same_len(where, "charge_derate_temp_degc", self.charge_derate_temp_degc,
+                 "charge_derate_factor", self.charge_derate_factor)
+
+
+@dataclass(frozen=True)
+class Ocv:
+    """Cell file [ocv]: open-circuit voltage against SoC."""
+
+    soc: Array
+    voltage_v: Array
+
+    def _validate(self, where: str) -> None:
+        increasing(where, "soc", self.soc)
+        same_len(where, "soc", self.soc, "voltage_v", self.voltage_v)
+        if self.soc[0] != 0.0 or self.soc[-1] != 1.0:
+            raise ParameterError(f"{where}.soc must run from 0 to 1")
+        if not np.all(np.diff(self.voltage_v) > 0):
+            raise ParameterError(f"{where}.voltage_v must increase with SoC")
+
+
+@dataclass(frozen=True)
+class Ecm:
+    """Cell file [ecm]: 1-RC parameters against SoC at the reference temperature, Arrhenius."""
+
+    soc: Array
+    r0_ohm: Array
+    r1_ohm: Array
+    c1_f: Array
+    activation_r0_j_per_mol: float
+    activation_r1_j_per_mol: float
+    reference_temp_degc: float
+
+    def _validate(self, where: str) -> None:
+        increasing(where, "soc", self.soc)
+        for n in ("r0_ohm", "r1_ohm", "c1_f"):
+            same_len(where, "soc", self.soc, n, getattr(self, n))
+            if not np.all(getattr(self, n) > 0):
+                raise ParameterError(f"{where}.{n} must be positive")
+
+
+@dataclass(frozen=True)
+class BatteryPack:
+    """Truck file [battery]: pack build, thermal paths and the BTMS."""
+
+    cell: str
+    series: int
+    reference_sizes_kwh: Array
+    default_size_kwh: float
+    cell_to_pack_mass_ratio: float
+    housing_heat_capacity_j_per_k_per_kwh: float
+    housing_to_ambient_w_per_k_per_kwh: float
+    cell_to_housing_k_per_w: float
+    heater_heat_kw_per_kwh: float
+    chiller_heat_kw_per_kwh: float
+    heater_cop: float
+    chiller_cop: float
+    heat_on_below_degc: float
+    heat_off_above_degc: float
+    cool_on_above_degc: float
+    cool_off_below_degc: float
+
+    def _validate(self, where: str) -> None:
+        if not (self.heat_on_below_degc < self.heat_off_above_degc
+                <= self.cool_off_below_degc < self.cool_on_above_degc):
+            raise ParameterError(f"{where}: BTMS thresholds must satisfy heat_on < heat_off <= "
+                                 "cool_off < cool_on")
+
+
+def pack(spec: CellSpec, ecm: Ecm, bp: BatteryPack, n_parallel: int, energy_kwh: float,
+         soc0: float, pack_temp_k: float) -> dict:
+    """The ``battery.params`` record of a pack of ``n_parallel`` strings (SI)."""
+    return {
+        "n_cells": n_parallel * bp.series, "n_parallel": n_parallel,
+        "capacity_as": spec.capacity_ah * 3600.0, "voltage_min_v": spec.voltage_min_v,
+        "voltage_max_v": spec.voltage_max_v,
+        "current_discharge_max_a": spec.current_discharge_max_a,
+        "current_charge_max_a": spec.current_charge_max_a,
+        "cell_heat_capacity_j_per_k": spec.heat_capacity_j_per_k,
+        "cell_to_housing_k_per_w": bp.cell_to_housing_k_per_w,
+        "housing_heat_capacity_j_per_k": bp.housing_heat_capacity_j_per_k_per_kwh * energy_kwh,
+        "housing_to_ambient_k_per_w": 1.0 / (bp.housing_to_ambient_w_per_k_per_kwh * energy_kwh),
+        "activation_r0_j_per_mol": ecm.activation_r0_j_per_mol,
+        "activation_r1_j_per_mol": ecm.activation_r1_j_per_mol,
+        "reference_temp_k": ecm.reference_temp_degc + 273.15, "soc_initial": soc0,
+        "soc_floor": 0.0, "cell_temp0_k": pack_temp_k, "housing_temp0_k": pack_temp_k,
+    }
+
+
+def tables(spec: CellSpec, ocv: Ocv, ecm: Ecm) -> CellTables:
+    f = np.ascontiguousarray
+    return CellTables(f(ocv.soc), f(ocv.voltage_v), f(ecm.soc), f(ecm.r0_ohm), f(ecm.r1_ohm),
+                      f(ecm.c1_f), f(spec.charge_derate_temp_degc), f(spec.charge_derate_factor))

@@ -1,26 +1,43 @@
-"""The dray error hierarchy.
+"""The dray error hierarchy: every error and warning class of dray, in one module.
 
 Every error a user can cause carries a message that names the bad value, the
 valid range or options, and (where there is one) the fix.  The CLI prints the
 message on one line and exits non-zero; it never shows a traceback for these.
+The exit code follows from the class: 2 for a usage error (a
+:class:`DrayUsageError`), 1 for every other :class:`DrayError`.
+
+Warnings about inputs are :class:`DrayWarning`; code that reports them to its
+callers collects them as data with :func:`recorded_warnings`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import difflib
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
 
 
 class DrayError(Exception):
-    """Base class of all errors dray raises on purpose."""
+    """Base class of all errors dray raises on purpose.
 
-    exit_code = 1
+    ``exit_code`` (the CLI's) comes from the hierarchy alone: 2 for a
+    :class:`DrayUsageError`, 1 otherwise; a subclass may not set its own.
+    """
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "exit_code" in vars(cls):
+            raise TypeError(f"{cls.__name__} sets exit_code; derive it from DrayUsageError "
+                            "(exit code 2) or another DrayError (exit code 1) instead")
+
+    @property
+    def exit_code(self) -> int:
+        return 2 if isinstance(self, DrayUsageError) else 1
 
 
 class DrayUsageError(DrayError):
-    """A bad command-line value or option combination (exit code 2)."""
-
-    exit_code = 2
+    """A bad command-line value or option combination, or a bad request (exit code 2)."""
 
 
 class ParameterError(DrayError):
@@ -35,12 +52,45 @@ class ScenarioError(DrayError):
     """Payload, state of charge, weather or another scenario input is out of range."""
 
 
-class SimulationError(DrayError):
-    """The simulator reached a state it cannot continue from."""
+class SpecError(DrayUsageError):
+    """A designed-experiment spec (built-in name, TOML file or --set override) is invalid."""
+
+
+class BuildError(DrayError):
+    """A dataset build cannot start or go on (output folder, scheduler, resume, changed inputs)."""
+
+
+class ModelError(DrayError):
+    """A surrogate model folder, card or ONNX file is missing, unreadable or does not match."""
+
+
+class OutOfRangeError(DrayError):
+    """An input outside a surrogate model's training range, when extrapolation is refused."""
 
 
 class DrayWarning(UserWarning):
     """Warnings dray emits about its inputs (smoothing spikes, assumed defaults)."""
+
+
+@contextlib.contextmanager
+def recorded_warnings() -> Iterator[list[DrayWarning]]:
+    """Collect the DrayWarnings raised inside the block, as data, instead of showing them::
+
+        with recorded_warnings() as caught:
+            route = parse_geojson(obj)
+        messages = [str(w) for w in caught]     # this route's warnings, in order
+
+    The list is filled when the block ends.  Other warnings pass on as if not caught.
+    """
+    out: list[DrayWarning] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DrayWarning)
+        yield out
+    for w in caught:
+        if isinstance(w.message, DrayWarning):
+            out.append(w.message)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
 
 
 def did_you_mean(name: str, options: Iterable[str]) -> str:

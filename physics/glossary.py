@@ -1,14 +1,23 @@
-"""The variables glossary: name, unit, meaning.
+"""The variables glossary: name, unit, meaning -- and the records built from it.
 
-One list shared by the simulator's outputs (trip summary, per-step trace) and,
-as they arrive, by datasets and surrogate features.  Names carry units where
-they would otherwise be ambiguous.  ``dray.physics`` tests that every trip
-field and trace channel it produces is listed here.
+One list for everything the simulator names: the trip summary
+(:class:`~dray.physics.simulate.TripResult`, dataset columns), the scenario
+inputs, and the fields of the compiled simulator's records -- each
+component's parameters and state, the energy ledger.  A state field marked
+``trace`` is a column of the per-step trace.  The numpy structured dtypes the
+compiled code reads by field name (``p.mass_kg``) are generated here
+(:func:`dtype`), so a field exists exactly when it is documented.
+
+Adding a per-step output is two edits: a row here (in the component's state
+record, marked ``trace``) and the line in the component's step function that
+sets it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -16,92 +25,435 @@ class Variable:
     name: str
     unit: str
     meaning: str
+    records: tuple[str, ...] = ()  # "<component>.params" / "<component>.state" / "ledger"
+    dtype: str = "f8"
+    trace: bool = False  # a state field recorded as a column of the per-step trace
 
 
-GLOSSARY: dict[str, Variable] = {v.name: v for v in [
-    # ---- trip summary (TripResult / dray simulate --json)
-    Variable("truck", "-", "powertrain: electric or diesel"),
-    Variable("config", "-", "configuration: container (tractor + container chassis + container), "
-                            "bobtail (tractor only) or flatbed"),
-    Variable("route", "-", "route or drive-cycle name"),
-    Variable("gross_mass_kg", "kg", "gross vehicle mass: tractor (with pack) + chassis + body + "
-                                    "payload"),
-    Variable("payload_kg", "kg", "cargo mass"),
-    Variable("distance_km", "km", "distance driven"),
-    Variable("duration_s", "s", "trip duration including stops"),
-    Variable("mean_speed_kph", "km/h", "distance / duration"),
-    Variable("completed", "-", "the truck reached the end of the route (or cycle)"),
-    Variable("trace_miss_share", "1", "share of time the truck was at full pedal and more than "
-                                      "0.5 m/s below its target speed"),
-    Variable("stop_time_s", "s", "time spent standing at stops"),
-    Variable("mean_temp_c", "degC", "mean ambient temperature along the route"),
-    Variable("aux_kwh", "kWh", "auxiliary energy (electric: from the battery; diesel: engine "
-                               "shaft work)"),
-    Variable("aux_by_component_kwh", "kWh", "auxiliary energy split into hvac, btms_heater, "
-                                            "btms_chiller, air_brake and rest"),
-    Variable("energy_balance_kwh", "kWh", "energy bookkeeping: source (battery chemical or fuel "
-                                          "energy) and each sink"),
-    Variable("battery_kwh", "kWh", "pack nominal energy (series x parallel x cell energy)"),
-    Variable("battery_out_kwh", "kWh", "energy taken from the cells while discharging "
-                                       "(V_oc * I, internal losses included)"),
-    Variable("regen_kwh", "kWh", "energy stored in the cells while charging (regeneration)"),
-    Variable("battery_net_kwh", "kWh", "battery_out_kwh - regen_kwh: net energy taken from "
-                                       "the battery"),
-    Variable("kwh_per_100km", "kWh/100 km", "battery_net_kwh per 100 km"),
-    Variable("initial_soc", "1", "state of charge at departure"),
-    Variable("final_soc", "1", "state of charge at arrival"),
-    Variable("min_soc", "1", "lowest state of charge during the trip"),
-    Variable("max_cell_temp_c", "degC", "highest cell temperature during the trip"),
-    Variable("battery_depleted", "-", "the battery could not cover the trip on one charge (the "
-                                      "trip ended there, or recharged when that is allowed)"),
-    Variable("recharges", "-", "virtual recharges to the departure SoC the trip needed "
-                               "(Settings(recharge_when_empty=True))"),
-    Variable("fuel_kg", "kg", "diesel fuel mass burnt"),
-    Variable("fuel_l", "L", "diesel fuel volume burnt (at the fuel density of the parameter set)"),
-    Variable("l_per_100km", "L/100 km", "fuel_l per 100 km"),
-    Variable("fuel_kwh", "kWh", "fuel energy at the lower heating value"),
-    Variable("stuck", "-", "the truck could not move for 2 minutes while asked to"),
-    # ---- per-step trace channels (Settings(record=True), dray simulate --trace)
-    Variable("time_s", "s", "time since departure"),
-    Variable("position_m", "m", "distance along the route"),
-    Variable("speed_mps", "m/s", "vehicle speed"),
-    Variable("target_speed_mps", "m/s", "the driver's target speed"),
-    Variable("gear", "-", "engaged gear (1 = first)"),
-    Variable("accel_pedal", "1", "accelerator pedal position 0..1"),
-    Variable("brake_pedal", "1", "brake pedal position 0..1"),
-    Variable("traction_force_n", "N", "tractive force at the wheels"),
-    Variable("brake_force_n", "N", "braking force at the wheels (regeneration or engine braking "
-                                   "plus friction brakes)"),
-    Variable("aero_force_n", "N", "aerodynamic drag force"),
-    Variable("roll_force_n", "N", "rolling-resistance force"),
-    Variable("grade_force_n", "N", "grade force M g sin(alpha)"),
-    Variable("machine_speed_rads", "rad/s", "motor (electric) or engine (diesel) speed"),
-    Variable("machine_torque_nm", "N m", "torque of one motor, or engine brake torque"),
-    Variable("current_a", "A", "pack current, positive discharging"),
-    Variable("voltage_v", "V", "pack terminal voltage"),
-    Variable("soc", "1", "state of charge"),
-    Variable("cell_temp_k", "K", "cell temperature"),
-    Variable("housing_temp_k", "K", "pack housing (coolant loop) temperature"),
-    Variable("tire_temp_k", "K", "tyre shoulder temperature"),
-    Variable("aux_power_w", "W", "auxiliary power (all items)"),
-    Variable("hvac_power_w", "W", "HVAC power"),
-    Variable("btms_power_w", "W", "BTMS heater or chiller electrical power"),
-    Variable("fuel_rate_kgps", "kg/s", "fuel mass flow"),
-    Variable("elevation_m", "m", "road elevation (smoothed)"),
-    Variable("crr", "1", "rolling-resistance coefficient"),
-    Variable("cd", "1", "drag coefficient at the current yaw angle"),
-    Variable("ambient_temp_k", "K", "ambient air temperature"),
-    # ---- scenario inputs
-    Variable("temp_c", "degC", "ambient temperature"),
-    Variable("air_density_kgm3", "kg/m^3", "air density"),
-    Variable("pressure_pa", "Pa", "station air pressure"),
-    Variable("wind_mps", "m/s", "wind speed"),
-    Variable("wind_from_deg", "deg", "direction the wind blows from, clockwise from north"),
-    Variable("soc0", "1", "initial state of charge"),
-    Variable("pack_temp_c", "degC", "pack temperature at departure (default: ambient)"),
-]}
+GLOSSARY: dict[str, Variable] = {}
+_RECORDS: dict[str, list[str]] = {}
+
+
+def _add(record: str, *rows: tuple) -> None:
+    """Rows ``(name, unit, meaning[, flags])``; flags: ``trace``, ``i8``, ``?`` (bool).
+
+    A row of just ``(name,)`` adds an already documented variable to ``record``.
+    """
+    names = _RECORDS.setdefault(record, []) if record else []
+    for row in rows:
+        name = row[0]
+        if len(row) == 1:
+            v = GLOSSARY[name]
+            GLOSSARY[name] = Variable(v.name, v.unit, v.meaning, v.records + (record,), v.dtype,
+                                      v.trace)
+        else:
+            flags = row[3].split() if len(row) > 3 else []
+            if name in GLOSSARY:
+                raise ValueError(f"glossary: {name} is documented twice")
+            dt = "i8" if "i8" in flags else ("?" if "?" in flags else "f8")
+            GLOSSARY[name] = Variable(name, row[1], row[2], (record,) if record else (), dt,
+                                      "trace" in flags)
+        if record:
+            names.append(name)
+
+
+# ============================================================================ trip summary
+_add("",
+     ("truck", "-", "powertrain: electric or diesel"),
+     ("config", "-", "configuration: container (tractor + container chassis + container), "
+                     "bobtail (tractor only) or flatbed"),
+     ("route", "-", "route or drive-cycle name"),
+     ("gross_mass_kg", "kg", "gross vehicle mass: tractor (with pack) + chassis + body + payload"),
+     ("payload_kg", "kg", "cargo mass"),
+     ("distance_km", "km", "distance driven"),
+     ("duration_s", "s", "trip duration including stops"),
+     ("mean_speed_kph", "km/h", "distance / duration"),
+     ("completed", "-", "the truck reached the end of the route (or cycle)"),
+     ("trace_miss_share", "1", "share of time the truck was at full pedal and more than "
+                               "miss_speed_mps below its target speed"),
+     ("stop_time_s", "s", "time spent standing at stops"),
+     ("mean_temp_c", "degC", "mean ambient temperature along the route"),
+     ("aux_kwh", "kWh", "auxiliary energy (electric: from the battery; diesel: engine shaft work)"),
+     ("aux_by_component_kwh", "kWh", "auxiliary energy split into hvac, btms_heater, "
+                                     "btms_chiller, air_brake and rest"),
+     ("energy_balance_kwh", "kWh", "energy bookkeeping: source (battery chemical or fuel "
+                                   "energy) and each sink (the ledger's fields in kWh)"),
+     ("battery_kwh", "kWh", "pack nominal energy (series x parallel x cell energy)"),
+     ("battery_out_kwh", "kWh", "energy taken from the cells while discharging "
+                                "(V_oc * I, internal losses included)"),
+     ("regen_kwh", "kWh", "energy stored in the cells while charging (regeneration)"),
+     ("battery_net_kwh", "kWh", "battery_out_kwh - regen_kwh: net energy taken from the battery"),
+     ("kwh_per_100km", "kWh/100 km", "battery_net_kwh per 100 km"),
+     ("initial_soc", "1", "state of charge at departure"),
+     ("final_soc", "1", "state of charge at arrival"),
+     ("min_soc", "1", "lowest state of charge during the trip"),
+     ("max_cell_temp_c", "degC", "highest cell temperature during the trip"),
+     ("battery_depleted", "-", "the battery could not cover the trip on one charge (the trip "
+                               "ended there, or recharged when that is allowed)"),
+     ("recharges", "-", "virtual recharges to the departure SoC the trip needed "
+                        "(Settings(recharge_when_empty=True))"),
+     ("fuel_kg", "kg", "diesel fuel mass burnt"),
+     ("fuel_l", "L", "diesel fuel volume burnt (at the fuel density of the parameter set)"),
+     ("l_per_100km", "L/100 km", "fuel_l per 100 km"),
+     ("fuel_kwh", "kWh", "fuel energy at the lower heating value"),
+     ("stuck", "-", "the truck could not move for stuck_time_s while asked to", "?"),
+     # ---- scenario inputs
+     ("temp_c", "degC", "ambient temperature"),
+     ("air_density_kgm3", "kg/m^3", "air density"),
+     ("pressure_pa", "Pa", "station air pressure"),
+     ("wind_mps", "m/s", "wind speed"),
+     ("wind_from_deg", "deg", "direction the wind blows from, clockwise from north"),
+     ("soc0", "1", "initial state of charge"),
+     ("pack_temp_c", "degC", "pack temperature at departure (default: ambient)"))
+
+# ============================================================================ motion (shared)
+_add("motion.params",
+     ("dt_s", "s", "fixed time step"),
+     ("time_max_s", "s", "time limit of the trip (the loop stops there)"),
+     ("trace_mode", "-", "the driver follows a drive cycle's speed trace", "?"),
+     ("launch_test", "-", "full pedal without the driver's comfort limits (performance tests)",
+      "?"),
+     ("recharge_when_empty", "-", "an empty pack is recharged to the departure SoC (virtual "
+                                  "charge stop) instead of ending the trip", "?"),
+     ("initial_speed_mps", "m/s", "speed at departure (a drive cycle may start at speed)"),
+     ("n_points", "-", "route grid points", "i8"),
+     ("ds_m", "m", "route grid spacing"),
+     ("n_stops", "-", "stop points of the route (the route's end is the last)", "i8"),
+     ("n_trace", "-", "samples of the drive cycle's speed trace", "i8"),
+     ("trace_dt_s", "s", "sample interval of the speed trace"),
+     ("stop_snap_m", "m", "a truck at rest this close to a stop point is at the stop"),
+     ("stuck_time_s", "s", "time at rest while asked to move after which the truck is stuck"),
+     ("stuck_target_mps", "m/s", "target speed above which standing still counts as stuck"),
+     ("miss_speed_mps", "m/s", "speed deficit at full pedal counted as missing the target"),
+     ("full_pedal", "1", "accelerator position counted as full pedal"),
+     ("full_brake_factor", "1", "full brake pedal gives this multiple of the driver's firm "
+                                "braking deceleration"))
+_add("motion.state",
+     ("time_s", "s", "time since departure", "trace"),
+     ("position_m", "m", "distance along the route", "trace"),
+     ("speed_mps", "m/s", "vehicle speed", "trace"),
+     ("elevation_m", "m", "road elevation (smoothed)", "trace"),
+     ("ambient_temp_k", "K", "ambient air temperature", "trace"),
+     ("grade_rad", "rad", "road grade angle at the truck"),
+     ("air_density", "kg/m^3", "air density at the truck"),
+     ("wind_speed_mps", "m/s", "wind speed at the truck"),
+     ("wind_from_rad", "rad", "direction the wind blows from at the truck"),
+     ("heading_rad", "rad", "direction of travel, clockwise from north"),
+     ("traction_force_n", "N", "tractive force at the wheels", "trace"),
+     ("brake_force_n", "N", "braking force at the wheels (regeneration or engine braking plus "
+                            "friction brakes)", "trace"),
+     ("friction_force_n", "N", "friction-brake force at the wheels"),
+     ("next_stop", "-", "index of the next stop point", "i8"),
+     ("dwell_left_s", "s", "standstill time left at the current stop"),
+     ("dwelling", "-", "standing at a stop", "?"),
+     ("done", "-", "the trip is complete", "?"),
+     ("stuck",),
+     ("stuck_for_s", "s", "time at rest while asked to move"),
+     ("max_speed_mps", "m/s", "highest speed so far"),
+     ("step", "-", "steps taken", "i8"))
+
+# ============================================================================ road / aero
+_add("road.params",
+     ("mass_kg", "kg", "gross vehicle mass"),
+     ("equivalent_mass_kg", "kg", "mass plus the wheels' rotating inertia as mass"),
+     ("gravity_mps2", "m/s^2", "gravitational acceleration"),
+     ("frontal_area_m2", "m^2", "frontal area"),
+     ("cd0", "1", "drag coefficient at zero yaw"),
+     ("yaw_k1_per_deg", "1/deg", "linear yaw sensitivity of Cd"),
+     ("yaw_k2_per_deg2", "1/deg^2", "quadratic yaw sensitivity of Cd"),
+     ("yaw_cap_deg", "deg", "yaw angle beyond which Cd stays constant"),
+     ("wheel_radius_m", "m", "dynamic rolling radius of the drive tyres"),
+     ("drive_friction", "1", "tyre-road friction times the drive axles' share of the weight"))
+_add("road.state",
+     ("aero_force_n", "N", "aerodynamic drag force", "trace"),
+     ("grade_force_n", "N", "grade force M g sin(alpha)", "trace"),
+     ("cd", "1", "drag coefficient at the current yaw angle", "trace"))
+
+# ============================================================================ tyre
+_add("tyre.params",
+     ("crr_0", "1", "Crr at 0 degC effective tyre temperature"),
+     ("crr_h", "1", "asymptotic Crr of a hot tyre"),
+     ("lambda_degc", "K", "decay scale of Crr with tyre temperature"),
+     ("shift_0_degc", "K", "virtual temperature shift at standstill"),
+     ("shift_h_degc", "K", "virtual temperature shift at high speed"),
+     ("alpha_shift_mps", "m/s", "speed scale of the virtual shift"),
+     ("tau_0_s", "s", "tyre thermal time constant at standstill"),
+     ("tau_h_s", "s", "tyre thermal time constant at high speed"),
+     ("delta_tau_mps", "m/s", "speed scale of the time-constant change"),
+     ("k_degc_per_mps", "K s/m", "slope of the stabilised tyre temperature with speed"),
+     ("n_degc", "degC", "offset of the stabilised tyre temperature"),
+     ("gamma_mps", "m/s", "speed scale of the approach to the linear regime"),
+     ("t_aref_degc", "degC", "reference ambient temperature of the stabilised-temperature fit"),
+     ("tire_temp0_k", "K", "tyre temperature at departure"))
+_add("tyre.state",
+     ("tire_temp_k", "K", "tyre shoulder temperature", "trace"),
+     ("crr", "1", "rolling-resistance coefficient", "trace"),
+     ("roll_force_n", "N", "rolling-resistance force", "trace"))
+
+# ============================================================================ driver
+_add("driver.params",
+     ("accel_max_mps2", "m/s^2", "comfortable acceleration at low speed"),
+     ("accel_fade_speed_mps", "m/s", "speed at which the desired acceleration has faded"),
+     ("accel_fade_drop", "1", "share of the acceleration lost by the fade speed"),
+     ("decel_comfort_mps2", "m/s^2", "comfortable deceleration for anticipation and stops"),
+     ("decel_max_mps2", "m/s^2", "firm service braking"),
+     ("speed_gain_per_s", "1/s", "proportional gain on the speed error"),
+     ("integral_gain_per_s2", "1/s^2", "integral gain on the speed error"),
+     ("integral_limit_mps2", "m/s^2", "clamp of the integral term"),
+     ("windup_band_mps", "m/s", "the integral runs only while the speed error is within this"),
+     ("stop_brake_share", "1", "braking for a stop starts when the stopping deceleration "
+                               "exceeds this share of the comfortable one"),
+     ("preview_s", "s", "look-ahead time for the target speed"))
+_add("driver.state",
+     ("target_speed_mps", "m/s", "the driver's target speed", "trace"),
+     ("accel_demand_mps2", "m/s^2", "desired acceleration"),
+     ("speed_error_mps", "m/s", "target minus actual speed"),
+     ("integral_mps2", "m/s^2", "integral term of the speed controller"),
+     ("accel_pedal", "1", "accelerator pedal position 0..1", "trace"),
+     ("brake_pedal", "1", "brake pedal position 0..1", "trace"))
+
+# ============================================================================ electric drive
+_add("electric.params",
+     ("n_motors", "-", "motors (one per e-axle)"),
+     ("peak_torque_nm", "N m", "peak torque of one motor"),
+     ("peak_power_w", "W", "peak power of one motor"),
+     ("limit_torque_nm", "N m", "torque limit in use (peak or continuous)"),
+     ("limit_power_w", "W", "power limit in use (peak or continuous)"),
+     ("max_speed_rads", "rad/s", "motor speed limit"),
+     ("rotor_inertia_kgm2", "kg m^2", "rotor inertia of one motor"),
+     ("regen_fade_high_mps", "m/s", "regeneration fades out below this speed"),
+     ("regen_fade_low_mps", "m/s", "no regeneration below this speed"),
+     ("final_drive_ratio", "1", "final drive ratio"),
+     ("final_drive_efficiency", "1", "final drive efficiency"),
+     ("wheel_end_ratio", "1", "wheel-end reduction ratio"),
+     ("wheel_end_efficiency", "1", "wheel-end reduction efficiency"),
+     ("shift_time_s", "s", "torque interruption per shift"),
+     ("shift_hold_s", "s", "minimum time in gear after a shift"),
+     ("shift_gain_min_w", "W", "a loss-minimising shift must save at least this power"),
+     ("shift_gain_min_share", "1", "... and at least this share of the electrical power"),
+     ("overspeed_share", "1", "share of the speed limit above which a gear is not used"),
+     ("start_speed_share", "1", "a trip at speed starts in the lowest gear below this share of "
+                                "the speed limit"),
+     ("loss_speed0_rads", "rad/s", "first speed of the loss map"),
+     ("loss_dspeed_rads", "rad/s", "speed step of the loss map"),
+     ("loss_torque0_nm", "N m", "first torque of the loss map"),
+     ("loss_dtorque_nm", "N m", "torque step of the loss map"))
+_add("electric.state",
+     ("gear", "-", "engaged gear (1 = first)", "i8 trace"),
+     ("shift_left_s", "s", "torque interruption left of the current shift"),
+     ("last_shift_s", "s", "time of the last shift"),
+     ("machine_speed_rads", "rad/s", "motor (electric) or engine (diesel) speed", "trace"),
+     ("machine_torque_nm", "N m", "torque of one motor, or engine brake torque", "trace"))
+
+# ============================================================================ battery
+_add("battery.params",
+     ("n_cells", "-", "cells in the pack (series x parallel)"),
+     ("n_parallel", "-", "parallel strings"),
+     ("capacity_as", "A s", "cell capacity"),
+     ("voltage_min_v", "V", "cell discharge cut-off voltage"),
+     ("voltage_max_v", "V", "cell charge voltage limit"),
+     ("current_discharge_max_a", "A", "cell discharge current limit"),
+     ("current_charge_max_a", "A", "cell charge current limit (before cold derating)"),
+     ("cell_heat_capacity_j_per_k", "J/K", "heat capacity of one cell"),
+     ("cell_to_housing_k_per_w", "K/W", "thermal resistance cell -> housing"),
+     ("housing_heat_capacity_j_per_k", "J/K", "heat capacity of housing, modules and coolant"),
+     ("housing_to_ambient_k_per_w", "K/W", "thermal resistance housing -> ambient"),
+     ("activation_r0_j_per_mol", "J/mol", "Arrhenius activation energy of R0"),
+     ("activation_r1_j_per_mol", "J/mol", "Arrhenius activation energy of R1"),
+     ("reference_temp_k", "K", "reference temperature of the ECM tables"),
+     ("soc_initial", "1", "state of charge at departure"),
+     ("soc_floor", "1", "state of charge at which the pack counts as empty"),
+     ("cell_temp0_k", "K", "cell temperature at departure"),
+     ("housing_temp0_k", "K", "housing temperature at departure"))
+_add("battery.state",
+     ("soc", "1", "state of charge", "trace"),
+     ("rc_voltage_v", "V", "voltage across the cell's RC element"),
+     ("cell_temp_k", "K", "cell temperature", "trace"),
+     ("housing_temp_k", "K", "pack housing (coolant loop) temperature", "trace"),
+     ("current_a", "A", "pack current, positive discharging", "trace"),
+     ("voltage_v", "V", "pack terminal voltage", "trace"),
+     ("ocv_v", "V", "cell open-circuit voltage this step"),
+     ("r0_ohm", "ohm", "cell ohmic resistance this step"),
+     ("r1_ohm", "ohm", "cell RC resistance this step"),
+     ("c1_f", "F", "cell RC capacitance this step"),
+     ("charge_current_max_a", "A", "cell charge current limit this step (cold-derated)"),
+     ("discharge_power_max_w", "W", "pack discharge power limit this step"),
+     ("charge_power_max_w", "W", "pack charge power limit this step (negative)"),
+     ("soc_lowest", "1", "lowest state of charge so far"),
+     ("cell_temp_highest_k", "K", "highest cell temperature so far"),
+     ("depleted", "-", "the pack ran empty", "?"))
+
+# ============================================================================ BTMS
+_add("btms.params",
+     ("heat_w", "W", "BTMS heat rate into the housing while heating"),
+     ("cool_w", "W", "BTMS heat rate out of the housing while cooling"),
+     ("heater_cop", "1", "coefficient of performance of the heater"),
+     ("chiller_cop", "1", "coefficient of performance of the chiller"),
+     ("heat_on_k", "K", "heating starts below this cell temperature"),
+     ("heat_off_k", "K", "heating stops above this cell temperature"),
+     ("cool_on_k", "K", "cooling starts above this cell temperature"),
+     ("cool_off_k", "K", "cooling stops below this cell temperature"))
+_add("btms.state",
+     ("mode", "-", "thermostat: 0 off, 1 heating, 2 cooling", "i8"),
+     ("heat_to_pack_w", "W", "net BTMS heat into the housing (cooling negative)"),
+     ("heater_power_w", "W", "BTMS heater electrical power"),
+     ("chiller_power_w", "W", "BTMS chiller electrical power"),
+     ("btms_power_w", "W", "BTMS heater or chiller electrical power", "trace"))
+
+# ============================================================================ electric auxiliaries
+_add("electric_aux.params",
+     ("hvac_on_w", "W", "HVAC compressor power when on"),
+     ("hvac_period_s", "s", "HVAC duty period"),
+     ("hvac_phase", "1", "HVAC phase within its period"),
+     ("air_brake_on_w", "W", "air compressor power when on"),
+     ("air_brake_period_s", "s", "air compressor duty period"),
+     ("air_brake_phase", "1", "air compressor phase within its period"),
+     ("steering_on_w", "W", "power-steering pump power when on"),
+     ("steering_period_s", "s", "power-steering duty period"),
+     ("steering_duty", "1", "power-steering duty"),
+     ("steering_phase", "1", "power-steering phase within its period"),
+     ("fan_on_w", "W", "cooling fan power when on"),
+     ("fan_period_s", "s", "cooling fan duty period"),
+     ("fan_duty", "1", "cooling fan duty"),
+     ("fan_phase", "1", "cooling fan phase within its period"),
+     ("continuous_w", "W", "continuous items: pumps and electrical loads"))
+_add("electric_aux.state",
+     ("aux_power_w", "W", "auxiliary power (all items)", "trace"),
+     ("hvac_power_w", "W", "HVAC power", "trace"),
+     ("air_brake_power_w", "W", "air compressor power"),
+     ("aux_rest_power_w", "W", "auxiliary power besides HVAC, air brake and BTMS"))
+
+# ============================================================================ diesel engine
+_add("engine.params",
+     ("idle_speed_rads", "rad/s", "idle speed"),
+     ("launch_speed_rads", "rad/s", "engine speed held while the clutch slips at launch"),
+     ("governed_speed_rads", "rad/s", "high-idle (governor) speed"),
+     ("fmep_a_pa", "Pa", "friction mean effective pressure: constant term"),
+     ("fmep_b_pa_per_rpm", "Pa/rpm", "FMEP linear term"),
+     ("fmep_c_pa_per_rpm2", "Pa/rpm^2", "FMEP quadratic term"),
+     ("displacement_m3", "m^3", "displacement"),
+     ("fuel_lhv_j_per_kg", "J/kg", "fuel lower heating value"),
+     ("fuel_cut_margin_rads", "rad/s", "fuel is cut when motoring this far above idle"),
+     ("engine_inertia_kgm2", "kg m^2", "crank train, flywheel and clutch inertia"),
+     ("fuel_speed0_rads", "rad/s", "first speed of the fuel map"),
+     ("fuel_dspeed_rads", "rad/s", "speed step of the fuel map"),
+     ("fuel_torque0_nm", "N m", "first torque of the fuel map"),
+     ("fuel_dtorque_nm", "N m", "torque step of the fuel map"))
+_add("engine.state",
+     ("machine_speed_rads",), ("machine_torque_nm",),
+     ("fuel_rate_kgps", "kg/s", "fuel mass flow", "trace"),
+     ("slipping", "-", "the launch clutch slips", "?"),
+     ("engaged", "-", "the clutch is closed", "?"))
+
+# ============================================================================ AMT
+_add("amt.params",
+     ("final_drive_ratio",), ("final_drive_efficiency",), ("shift_time_s",), ("shift_hold_s",),
+     ("transmission_inertia_kgm2", "kg m^2", "transmission inertia referred to its input"),
+     ("input_torque_max_nm", "N m", "input torque rating"),
+     ("launch_gears", "-", "start gear chosen among the first launch_gears gears", "i8"),
+     ("launch_accel_mps2", "m/s^2", "the start gear must give this acceleration at launch"),
+     ("upshift_reserve_mps2", "m/s^2", "acceleration reserve the next gear must keep"),
+     ("upshift_light_rads", "rad/s", "upshift speed at light pedal"),
+     ("downshift_light_rads", "rad/s", "downshift speed at light pedal"),
+     ("downshift_full_rads", "rad/s", "downshift speed at full pedal"),
+     ("upshift_margin_rads", "rad/s", "the next gear must run this far above the downshift speed"),
+     ("downshift_accel_max_mps2", "m/s^2", "downshifts only while the truck gains less than this"),
+     ("downshift_overspeed_share", "1", "a lower gear must run below this share of the governor"),
+     ("kickdown_force_gain", "1", "a kick-down needs this factor more force in the lower gear"),
+     ("kickdown_upshift_share", "1", "... and a lower-gear speed below this share of the upshift "
+                                     "speed"),
+     ("controller_filter_s", "s", "time constant of the pedal and acceleration filters"),
+     ("launch_shift_speed_mps", "m/s", "below this speed the start gear is chosen"))
+_add("amt.state",
+     ("gear",), ("shift_left_s",), ("last_shift_s",),
+     ("last_direction", "-", "direction of the last shift (+1 up, -1 down)", "i8"),
+     ("pedal_filtered", "1", "low-passed accelerator pedal the shift logic sees"),
+     ("accel_filtered_mps2", "m/s^2", "low-passed acceleration the shift logic sees"))
+
+# ============================================================================ diesel auxiliaries
+_add("diesel_aux.params",
+     ("hvac_period_s",), ("hvac_phase",), ("air_brake_period_s",), ("air_brake_phase",),
+     ("steering_period_s",), ("steering_duty",), ("steering_phase",),
+     ("fan_period_s",), ("fan_duty",), ("fan_phase",), ("continuous_w",),
+     ("hvac_reference_rpm", "rpm", "engine speed at which the HVAC load curve is given"))
+_add("diesel_aux.state",
+     ("aux_power_w",), ("hvac_power_w",), ("air_brake_power_w",))
+
+# ============================================================================ energy ledger
+_add("ledger",
+     ("source_j", "J", "battery chemical energy (V_oc I) or fuel energy (LHV)"),
+     ("battery_out_j", "J", "chemical energy taken from the cells"),
+     ("battery_in_j", "J", "chemical energy stored in the cells"),
+     ("battery_loss_j", "J", "heat in the cells (I (V_oc - V))"),
+     ("shortfall_j", "J", "power asked of the pack beyond its limits"),
+     ("auxiliaries_j", "J", "auxiliary energy"),
+     ("hvac_j", "J", "HVAC energy"),
+     ("btms_heater_j", "J", "BTMS heater energy"),
+     ("btms_chiller_j", "J", "BTMS chiller energy"),
+     ("air_brake_j", "J", "air compressor energy"),
+     ("aux_rest_j", "J", "other auxiliary energy"),
+     ("machine_loss_j", "J", "motor and inverter loss, or engine fuel-to-shaft loss"),
+     ("driveline_loss_j", "J", "gearbox, final drive and wheel-end loss"),
+     ("clutch_loss_j", "J", "launch clutch slip loss"),
+     ("traction_wheel_j", "J", "traction work at the wheels"),
+     ("regen_wheel_j", "J", "regenerative braking work at the wheels"),
+     ("engine_brake_wheel_j", "J", "engine braking work at the wheels"),
+     ("friction_brakes_j", "J", "friction brake work"),
+     ("aero_j", "J", "aerodynamic drag work"),
+     ("rolling_j", "J", "rolling-resistance work"),
+     ("grade_j", "J", "grade work"),
+     ("inertial_j", "J", "change of kinetic energy (rotating parts included)"),
+     ("potential_j", "J", "M g times the elevation gain (check of grade_j)"),
+     ("fuel_mass_kg", "kg", "fuel burnt"),
+     ("miss_time_s", "s", "time at full pedal below the target speed"),
+     ("dwell_time_s", "s", "time standing at stops"),
+     ("n_shifts", "-", "gear shifts"),
+     ("n_recharges", "-", "virtual recharges"))
+
+
+def record_fields(record: str) -> list[str]:
+    """Field names of a record in order."""
+    return list(_RECORDS[record])
+
+
+def dtype(record: str) -> np.dtype:
+    """The numpy structured dtype of a record (one field per documented variable)."""
+    return np.dtype([(n, GLOSSARY[n].dtype) for n in _RECORDS[record]])
+
+
+def zeros(record: str, n: int) -> np.ndarray:
+    """An array of ``n`` zeroed records."""
+    return np.zeros(n, dtype(record))
+
+
+def trace_columns(records: list[str]) -> list[tuple[str, str]]:
+    """(record, field) of every traced field of ``records``, in glossary order, each name once."""
+    seen: set[str] = set()
+    out = []
+    for name, v in GLOSSARY.items():
+        if not v.trace or name in seen:
+            continue
+        for r in records:
+            if r in v.records:
+                out.append((r, name))
+                seen.add(name)
+                break
+    return out
 
 
 def describe(name: str) -> Variable:
     """The glossary entry of a variable (KeyError if it is not documented)."""
     return GLOSSARY[name]
+
+
+def pack_records(record: str, rows: list[dict]) -> np.ndarray:
+    """An array of records from one dict per scenario; every field must be given, no other."""
+    names = _RECORDS[record]
+    out = np.zeros(len(rows), dtype(record))
+    for i, row in enumerate(rows):
+        if set(row) != set(names):
+            missing = sorted(set(names) - set(row))
+            extra = sorted(set(row) - set(names))
+            raise KeyError(f"record {record}: missing {missing}, unknown {extra}")
+        out[i] = tuple(row[n] for n in names)
+    return out

@@ -1,4 +1,4 @@
-"""Compiled table look-ups: clamped linear and bilinear interpolation."""
+"""Compiled table look-ups: clamped linear and bilinear interpolation, uniform route grids."""
 
 from __future__ import annotations
 
@@ -49,3 +49,21 @@ def interp2_regular(x, y, x0, dx, nx, y0, dy, ny, table):
     a = table[ix, iy] * (1.0 - wy) + table[ix, iy + 1] * wy
     b = table[ix + 1, iy] * (1.0 - wy) + table[ix + 1, iy + 1] * wy
     return a * (1.0 - wx) + b * wx
+
+
+@jit
+def grid_index(s, ds, n):
+    """Grid index and weight of position ``s`` [m] on a uniform grid of ``n`` points ``ds`` apart."""
+    f = s / ds
+    if f <= 0.0:
+        return 0, 0.0
+    if f >= n - 1:
+        return n - 2, 1.0
+    i = int(f)
+    return i, f - i
+
+
+@jit
+def lerp(a, i, w):
+    """``a`` between grid points ``i`` and ``i + 1`` at weight ``w``."""
+    return a[i] * (1.0 - w) + a[i + 1] * w

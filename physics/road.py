@@ -1,18 +1,32 @@
-"""Road load: aerodynamic drag with yaw, transient tyre rolling resistance, grade.
+"""Road load component: aerodynamic drag with yaw, grade force, equivalent mass.
 
-Longitudinal only (physics.md section 2)::
+Longitudinal only; with the tyre component's rolling resistance::
 
-    F_rl = F_aero + F_roll + F_grade + F_inertial
+    M_eq dv/dt = F_trac - F_brake - F_aero - F_roll - F_grade
+    F_aero  = 1/2 rho Cd(psi) A u|u|
+    F_grade = M g sin(alpha)
+    M_eq    = M (1 + f_rot) + J_drive (i_total / r_w)^2
 
-All functions are scalar and compiled (see ``dray.physics._jit``); SI units,
-temperatures in kelvin unless a name says ``_c``.
+Parameters come from ``road_load.toml`` ([limits], [config.*]) and the truck
+file ([vehicle]); the record ``road.params`` holds them in SI, the state
+``road.state`` this step's forces.  All compiled functions are scalar (see
+``dray.physics._jit``); SI units, temperatures in kelvin unless a name says
+``_c``.
+
+References: W.-H. Hucho, *Aerodynamics of Road Vehicles* (1998) and
+A. T. Howell, "Crosswind effects on road vehicles" (yaw angle and air speed);
+Vegendla et al. 2016 (Argonne) and SAE J1252 (yaw-dependent drag of
+tractor-trailers); T. D. Gillespie, *Fundamentals of Vehicle Dynamics* (1992),
+ch. 2 (equivalent mass, traction limit).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from ._jit import jit
+from .errors import ParameterError
 
 T0_K = 273.15
 R_DRY_AIR = 287.05  # J/(kg K), ISO 2533
@@ -52,7 +66,8 @@ def pressure_at_elevation(elevation_m, sea_level_pa=101325.0, temp_k=288.15):
 def yaw_and_air_speed(v, v_wind, wind_from, heading):
     """Yaw angle psi [rad] and longitudinal air speed [m/s] (Howell).
 
-    ``wind_from`` is the meteorological direction the wind blows *from*
+    ``v`` vehicle speed [m/s], ``v_wind`` wind speed [m/s], ``wind_from`` and
+    ``heading`` [rad].  ``wind_from`` is the meteorological direction the wind blows *from*
     (clockwise from north), ``heading`` the truck's direction of travel.  A
     headwind (``wind_from == heading``) adds to the air speed::
 
@@ -74,6 +89,9 @@ def yaw_and_air_speed(v, v_wind, wind_from, heading):
 def drag_coefficient(cd0, k1_per_deg, k2_per_deg2, cap_deg, psi):
     """Cd(config, psi) = cd0 * (1 + k1*psi_deg + k2*psi_deg^2), psi capped.
 
+    ``cd0`` [1], ``k1_per_deg`` [1/deg], ``k2_per_deg2`` [1/deg^2],
+    ``cap_deg`` [deg], ``psi`` yaw angle [rad].
+
     Yaw-dependent drag of tractor-trailer configurations; shape after published
     wind-tunnel/CFD sweeps (Vegendla et al. 2016, Argonne), see road_load.toml.
     """
@@ -83,59 +101,82 @@ def drag_coefficient(cd0, k1_per_deg, k2_per_deg2, cap_deg, psi):
 
 @jit
 def aero_force(rho, cd, area, u):
-    """F_aero = 1/2 rho Cd A u|u| [N]; negative with a tailwind faster than the truck."""
+    """F_aero = 1/2 rho Cd A u|u| [N]; negative with a tailwind faster than the truck.
+
+    ``rho`` [kg/m^3], ``cd`` [1], ``area`` [m^2], ``u`` air speed along the truck [m/s].
+    """
     return 0.5 * rho * cd * area * u * abs(u)
 
 
 @jit
-def crr_transient(tire_k, v, crr_0, crr_h, lam, shift_0, shift_h, alpha_v):
-    """Rolling-resistance coefficient of a heavy-truck tyre (Hyttinen et al. 2022/2023).
-
-    ``Crr = Crr_m(T_tire + dT(v))`` with ``Crr_m(T) = Crr_h + (Crr_0 - Crr_h) exp(-T/lambda)``
-    (T in degC) and the virtual temperature shift
-    ``dT(v) = T_h + (T_0 - T_h)(2 - 2/(1 + exp(-v/alpha_v)))``, which runs from
-    ``T_0`` at standstill to ``T_h`` at high speed.  (physics.md prints the
-    shift with the opposite sign on the bracket; that form does not give
-    ``T_0`` at zero speed as its own definition says, so the consistent form
-    is used.)
-    """
-    shift = shift_h + (shift_0 - shift_h) * (2.0 - 2.0 / (1.0 + math.exp(-v / alpha_v)))
-    t_eff = tire_k - 273.15 + shift
-    return crr_h + (crr_0 - crr_h) * math.exp(-t_eff / lam)
-
-
-@jit
-def tire_steady_temp(v, amb_k, k, n, gamma, t_aref):
-    """Stabilised tyre shoulder temperature [K]; equals ambient at standstill.
-
-    ``T_st = k v + n - (n - T_aref) exp(-v/gamma) - (T_aref - T_amb)`` (degC form).
-    """
-    amb_c = amb_k - 273.15
-    t = k * v + n - (n - t_aref) * math.exp(-v / gamma) - (t_aref - amb_c)
-    return t + 273.15
-
-
-@jit
-def tire_time_constant(v, tau_0, tau_h, delta_tau):
-    """tau(v) = tau_h + (tau_0 - tau_h) exp(-v/delta_tau) [s]."""
-    return tau_h + (tau_0 - tau_h) * math.exp(-v / delta_tau)
-
-
-@jit
-def tire_temp_step(tire_k, v, amb_k, dt, k, n, gamma, t_aref, tau_0, tau_h, delta_tau):
-    """Advance dT/dt = -(T - T_st)/tau(v) by dt (exact for constant v over the step)."""
-    t_st = tire_steady_temp(v, amb_k, k, n, gamma, t_aref)
-    tau = tire_time_constant(v, tau_0, tau_h, delta_tau)
-    return t_st + (tire_k - t_st) * math.exp(-dt / tau)
-
-
-@jit
-def rolling_force(mass, g, crr, alpha):
-    """F_roll = M g Crr cos(alpha) [N] (acts against motion; zero at rest handled by caller)."""
-    return mass * g * crr * math.cos(alpha)
-
-
-@jit
 def grade_force(mass, g, alpha):
-    """F_grade = M g sin(alpha) [N]."""
+    """F_grade = M g sin(alpha) [N]; ``mass`` [kg], ``g`` [m/s^2], ``alpha`` grade angle [rad]."""
     return mass * g * math.sin(alpha)
+
+
+@jit
+def equivalent_mass(m_base, j_drive, ratio, r_w):
+    """M_eq = M_base + J_drive (i / r_w)^2 [kg]: the vehicle plus its driveline's inertia.
+
+    ``m_base`` mass with the wheels' rotating inertia [kg], ``j_drive``
+    inertia turning at the driveline input [kg m^2], ``ratio`` total reduction
+    to the wheels [1], ``r_w`` wheel radius [m] (Gillespie ch. 2).
+    """
+    return m_base + j_drive * (ratio / r_w) ** 2
+
+
+@jit
+def traction_limit(p, alpha):
+    """Largest tractive force the drive tyres transmit [N]: mu_drive M g cos(alpha)."""
+    return p.drive_friction * p.mass_kg * p.gravity_mps2 * math.cos(alpha)
+
+
+@jit
+def step(p, st, ms, v):
+    """Aerodynamic and grade forces of this step at speed ``v`` [m/s] (into ``road.state``)."""
+    psi, u = yaw_and_air_speed(v, ms.wind_speed_mps, ms.wind_from_rad, ms.heading_rad)
+    st.cd = drag_coefficient(p.cd0, p.yaw_k1_per_deg, p.yaw_k2_per_deg2, p.yaw_cap_deg, psi)
+    st.aero_force_n = aero_force(ms.air_density, st.cd, p.frontal_area_m2, u)
+    st.grade_force_n = grade_force(p.mass_kg, p.gravity_mps2, ms.grade_rad)
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class Limits:
+    """road_load.toml [limits]: legal mass and constants of the road-tyre contact."""
+
+    gross_mass_legal_kg: float
+    zero_emission_allowance_kg: float
+    frontal_area_m2: float
+    gravity_mps2: float
+    tyre_road_friction: float
+    drive_axle_load_share: float
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """road_load.toml [config.NAME]: masses and drag of a tractor configuration."""
+
+    chassis_mass_kg: float
+    body_mass_kg: float
+    cd0: float
+    yaw_k1_per_deg: float
+    yaw_k2_per_deg2: float
+    yaw_cap_deg: float
+
+    def _validate(self, where: str) -> None:
+        if not 0.2 < self.cd0 < 1.5:
+            raise ParameterError(f"{where}.cd0 = {self.cd0} is outside 0.2..1.5")
+
+
+def pack(limits: Limits, config: Configuration, mass_kg: float, rotating_mass_fraction: float,
+         wheel_radius_m: float) -> dict:
+    """The ``road.params`` record of a vehicle (SI)."""
+    return {
+        "mass_kg": mass_kg, "equivalent_mass_kg": mass_kg * (1.0 + rotating_mass_fraction),
+        "gravity_mps2": limits.gravity_mps2, "frontal_area_m2": limits.frontal_area_m2,
+        "cd0": config.cd0, "yaw_k1_per_deg": config.yaw_k1_per_deg,
+        "yaw_k2_per_deg2": config.yaw_k2_per_deg2, "yaw_cap_deg": config.yaw_cap_deg,
+        "wheel_radius_m": wheel_radius_m,
+        "drive_friction": limits.tyre_road_friction * limits.drive_axle_load_share,
+    }

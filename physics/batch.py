@@ -1,0 +1,257 @@
+"""A batch of trips through the compiled step loops: records in, results out.
+
+Scenarios of one powertrain and parameter set run in one call of their step
+loop (``dray.physics.loop_electric`` / ``loop_diesel``).  Each component packs
+its own parameter record (its ``pack`` function, the one place units become
+SI); here the records of all scenarios are stacked, the routes and weather
+laid on padded grids, and the final states, ledgers and state histories
+turned into :class:`~dray.physics.simulate.TripResult` objects.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from . import (
+    amt,
+    battery,
+    btms,
+    diesel_aux,
+    driver,
+    electric,
+    electric_aux,
+    engine,
+    glossary,
+    road,
+    tyre,
+)
+from .motion import RouteGrid
+from .params import DieselTruck, ElectricTruck, load_motion
+from .route import braking_envelope
+
+J_PER_KWH = 3.6e6
+
+
+@lru_cache(maxsize=1)
+def _motion_constants():
+    return load_motion()
+
+
+_TABLES: dict[int, tuple] = {}
+
+
+def _truck_tables(t: DieselTruck | ElectricTruck) -> tuple:
+    """(map, tables) of a parameter set, built once per object (identity-keyed, bounded)."""
+    hit = _TABLES.get(id(t))
+    if hit is not None and hit[0] is t:
+        return hit[1]
+    if len(_TABLES) > 16:
+        _TABLES.clear()
+    if isinstance(t, ElectricTruck):
+        from .loop_electric import Tables
+
+        lm = electric.build_loss_map(t.motor)
+        c = t.cell
+        out = (lm, Tables(*electric.tables(t.gearbox, lm), *battery.tables(c.cell, c.ocv, c.ecm),
+                          *electric_aux.tables(t.auxiliaries)))
+    else:
+        from .loop_diesel import Tables
+
+        fm = engine.build_fuel_map(t.engine)
+        out = (fm, Tables(*amt.tables(t.transmission), *engine.tables(t.engine, fm),
+                          *diesel_aux.tables(t.auxiliaries)))
+    _TABLES[id(t)] = (t, out)
+    return out
+
+
+def speed_limits(veh, route) -> np.ndarray:
+    """The limits the driver drives to: posted limit x speed factor, capped by the governor."""
+    v = route.speed_limit_mps * veh.driver.speed_factor
+    return np.minimum(v, veh.truck.vehicle.governed_speed_mps)
+
+
+def _stops(route, cycle) -> tuple[np.ndarray, np.ndarray]:
+    """Stop positions and dwells; the route's end is the last stop (none on a drive cycle)."""
+    if cycle is not None:
+        return np.zeros(1), np.zeros(1)
+    s_stop = list(route.stop_distance_m)
+    d_stop = list(route.stop_dwell_s)
+    if not s_stop or s_stop[-1] < route.length_m - 1e-6:
+        s_stop.append(route.length_m)
+        d_stop.append(0.0)
+    return np.array(s_stop), np.array(d_stop)
+
+
+def _motion_row(veh, route, cycle, st) -> dict:
+    mc = _motion_constants()
+    row = {"dt_s": st.dt_s, "trace_mode": cycle is not None, "launch_test": st.launch_test,
+           "recharge_when_empty": st.recharge_when_empty, "n_points": route.distance_m.size,
+           "ds_m": route.ds_m,
+           "n_stops": 0 if cycle is not None else _stops(route, cycle)[0].size,
+           "n_trace": cycle.speed_mps.size if cycle is not None else 2,
+           "trace_dt_s": cycle.dt_s if cycle is not None else 1.0,
+           **{f: getattr(mc, f) for f in glossary.record_fields("motion.params")
+              if hasattr(mc, f)}}
+    if cycle is not None:
+        row["time_max_s"] = float(cycle.time_s[-1]) + st.dt_s
+        row["initial_speed_mps"] = float(cycle.speed_mps[0])  # a cycle may start at speed
+    else:
+        free = float(np.sum(route.ds_m / speed_limits(veh, route)))
+        row["time_max_s"] = (st.time_limit_factor * free + float(np.sum(route.stop_dwell_s))
+                             + 1800.0)
+        row["initial_speed_mps"] = 0.0
+    return row
+
+
+def _component_rows(veh, st, wx: dict, maps) -> dict[str, dict]:
+    """Every component's parameter record of one scenario."""
+    r = veh.road
+    t = veh.truck
+    rows = {"road": road.pack(r.limits, r.configs[veh.config], veh.gross_mass_kg,
+                              r.tyre.rotating_mass_fraction, t.vehicle.wheel_radius_m),
+            "tyre": tyre.pack(r.tyre, wx["temp_k"][0]),  # cold start: tyres at ambient
+            "driver": driver.pack(veh.driver)}
+    if isinstance(t, ElectricTruck):
+        e_kwh = veh.battery_kwh
+        t_pack = wx["temp_k"][0] if veh.pack_temp_c is None else veh.pack_temp_c + 273.15
+        rows["electric"] = electric.pack(t.motor, t.gearbox, maps, st.em_limit == "continuous")
+        rows["battery"] = battery.pack(t.cell.cell, t.cell.ecm, t.battery,
+                                       t.parallel_count(e_kwh), e_kwh, veh.soc0, t_pack)
+        rows["btms"] = btms.pack(t.battery, e_kwh)
+        rows["electric_aux"] = electric_aux.pack(t.auxiliaries)
+    else:
+        rows["amt"] = amt.pack(t.transmission)
+        rows["engine"] = engine.pack(t.engine, maps)
+        rows["diesel_aux"] = diesel_aux.pack(t.auxiliaries)
+    return rows
+
+
+def _pad(rows: list[np.ndarray], width: int) -> np.ndarray:
+    out = np.empty((len(rows), max(width, 2)))
+    for i, r in enumerate(rows):
+        out[i, : r.size] = r
+        out[i, r.size:] = r[-1] if r.size else 0.0
+    return out
+
+
+def _grids(items, wxs) -> RouteGrid:
+    env, stops, dwells, trv = [], [], [], []
+    for veh, route, cycle, _w in items:
+        env.append(braking_envelope(speed_limits(veh, route), route.ds_m,
+                                    veh.driver.decel_comfort_mps2))
+        s_stop, d_stop = _stops(route, cycle)
+        stops.append(s_stop)
+        dwells.append(d_stop)
+        trv.append(np.zeros(2) if cycle is None else cycle.speed_mps)
+    n = max(it[1].distance_m.size for it in items)
+    ns = max(s.size for s in stops)
+    return RouteGrid(
+        _pad([it[1].elevation_m for it in items], n), _pad([it[1].grade_rad for it in items], n),
+        _pad(env, n), _pad([it[1].heading_rad for it in items], n),
+        _pad([w["temp_k"] for w in wxs], n), _pad([w["rho_kgm3"] for w in wxs], n),
+        _pad([w["wind_mps"] for w in wxs], n), _pad([w["wind_from_rad"] for w in wxs], n),
+        _pad(stops, ns), _pad(dwells, ns), _pad(trv, max(t.size for t in trv)))
+
+
+def run_group(items, st) -> list:
+    """Simulate scenarios ``(vehicle, route, cycle | None, weather)`` of one truck object."""
+    veh0 = items[0][0]
+    if isinstance(veh0.truck, ElectricTruck):
+        from . import loop_electric as loop
+    else:
+        from . import loop_diesel as loop
+    maps, tables = _truck_tables(veh0.truck)
+    wxs = [w.on_grid(route.elevation_m) for _v, route, _c, w in items]
+    grid = _grids(items, wxs)
+    rows: dict[str, list] = {c: [] for c in loop.COMPONENTS}
+    for (veh, route, cycle, _w), wx in zip(items, wxs, strict=True):
+        rows["motion"].append(_motion_row(veh, route, cycle, st))
+        for c, row in _component_rows(veh, st, wx, maps).items():
+            rows[c].append(row)
+    params = loop.Params(*[glossary.pack_records(f"{c}.params", rows[c]) for c in loop.COMPONENTS])
+    nb = len(items)
+    states = loop.States(*[glossary.zeros(f"{c}.state", nb) for c in loop.COMPONENTS])
+    ledger = glossary.zeros("ledger", nb)
+    kmax = (int(math.ceil(params.motion["time_max_s"].max() / st.dt_s)) + 2) if st.record else 0
+    hist = loop.States(*[np.zeros((nb, kmax), glossary.dtype(f"{c}.state"))
+                         for c in loop.COMPONENTS])
+    loop.run(params, grid, tables, states, ledger, hist)
+    return [_result(items[j][0], items[j][1], j, states, ledger[j], hist, wxs[j], st, loop)
+            for j in range(nb)]
+
+
+def _result(veh, route, j: int, states, led, hist, wx: dict, st, loop):
+    from .simulate import TripResult
+
+    kwh = 1.0 / J_PER_KWH
+    ms = states.motion[j]
+    dist_km = ms["position_m"] / 1e3
+    dur = float(ms["time_s"])
+    elec = veh.powertrain == "electric"
+    aux = {"hvac": led["hvac_j"] * kwh, "air_brake": led["air_brake_j"] * kwh,
+           "rest": led["aux_rest_j"] * kwh}
+    if elec:
+        aux["btms_heater"] = led["btms_heater_j"] * kwh
+        aux["btms_chiller"] = led["btms_chiller_j"] * kwh
+    wheel_side = (led["inertial_j"] + led["aero_j"] + led["rolling_j"] + led["grade_j"]
+                  + led["friction_brakes_j"])
+    bal = {k: led[f"{k}_j"] * kwh for k in (
+        "source", "inertial", "aero", "rolling", "grade", "friction_brakes", "driveline_loss",
+        "machine_loss", "auxiliaries", "traction_wheel")}
+    bal["potential_mg_dz"] = led["potential_j"] * kwh
+    if elec:
+        for k in ("battery_loss", "regen_wheel", "shortfall"):
+            bal[k] = led[f"{k}_j"] * kwh
+        sinks = (wheel_side + led["driveline_loss_j"] + led["machine_loss_j"]
+                 + led["battery_loss_j"] + led["auxiliaries_j"])
+        sinks -= led["shortfall_j"]
+    else:
+        for k in ("clutch_loss", "engine_brake_wheel"):
+            bal[k] = led[f"{k}_j"] * kwh
+        sinks = (wheel_side + led["driveline_loss_j"] + led["machine_loss_j"]
+                 + led["auxiliaries_j"] + led["clutch_loss_j"])
+    bal["sinks"] = sinks * kwh
+    bal = {k: float(v) for k, v in bal.items()}
+    res = TripResult(
+        truck=veh.powertrain, config=veh.config, gross_mass_kg=veh.gross_mass_kg,
+        payload_kg=veh.payload_kg, route=route.name, distance_km=float(dist_km), duration_s=dur,
+        mean_speed_kph=float(dist_km / (dur / 3600.0)) if dur > 0 else 0.0,
+        completed=bool(ms["done"]),
+        trace_miss_share=float(led["miss_time_s"] / dur) if dur else 0.0,
+        stop_time_s=float(led["dwell_time_s"]), aux_kwh=float(led["auxiliaries_j"] * kwh),
+        aux_by_component_kwh={k: float(v) for k, v in aux.items()}, energy_balance_kwh=bal,
+        mean_temp_c=float(np.mean(wx["temp_k"]) - 273.15), stuck=bool(ms["stuck"]),
+    )
+    if elec:
+        bs = states.battery[j]
+        res.battery_kwh = veh.battery_kwh
+        res.battery_out_kwh = float(led["battery_out_j"] * kwh)
+        res.regen_kwh = float(led["battery_in_j"] * kwh)
+        res.battery_net_kwh = float(led["source_j"] * kwh)
+        res.kwh_per_100km = res.battery_net_kwh / res.distance_km * 100.0 if dist_km > 0 else math.nan
+        res.initial_soc = veh.soc0
+        res.final_soc = float(bs["soc"])
+        res.min_soc = float(bs["soc_lowest"])
+        res.max_cell_temp_c = float(bs["cell_temp_highest_k"] - 273.15)
+        res.battery_depleted = bool(bs["depleted"])
+        res.recharges = int(led["n_recharges"])
+    else:
+        eng = veh.truck.engine
+        res.fuel_kg = float(led["fuel_mass_kg"])
+        res.fuel_l = res.fuel_kg / eng.fuel_density_kg_per_l
+        res.l_per_100km = res.fuel_l / res.distance_km * 100.0 if dist_km > 0 else math.nan
+        res.fuel_kwh = float(led["source_j"] * kwh)
+    if st.record:
+        res.trace = trace_frame(loop, hist, j, int(round(dur / st.dt_s)))
+    return res
+
+
+def trace_frame(loop, hist, j: int, k: int):
+    """The per-step trace of scenario ``j``: every traced state field of its components."""
+    import pandas as pd
+
+    cols = glossary.trace_columns([f"{c}.state" for c in loop.COMPONENTS])
+    return pd.DataFrame({name: getattr(hist, rec.split(".")[0])[j, :k][name] for rec, name in cols})

@@ -1,0 +1,264 @@
+"""Diesel engine component: full-load curve, friction, fuel map, torque balance, fuel cut.
+
+Engine torque balance::
+
+    T_eng = T_ax / (lambda_gb,i * lambda_fd) * (eta_gb,i * eta_fd)^gamma + T_aux
+    gamma = +1 when T_ax < 0 (motoring), -1 when T_ax >= 0
+    omega_eng = omega_w * lambda_gb,i * lambda_fd
+
+Fuel map: no public numeric copy of the EPA GEM 455 hp MY2018 map is shipped,
+so the map is built from a documented physical model, a Willans line with a
+friction-mean-effective-pressure term (Heywood 2018, ch. 13)::
+
+    P_fuel = (T_b * omega + P_fric(omega)) / e(N, load)
+    P_fric = FMEP(N) * V_d * N / 120,   FMEP = a + b N + c N^2
+    e      = e0 * (1 - k_N ((N - N_opt)/1000)^2) * (1 - k_L (T_b/T_peak - L_opt)^2)
+
+tabulated over speed x brake torque; ``mdot_f = P_fuel / LHV``.  Brake torque
+below ``-T_fric`` is impossible (fuel cut: the engine then absorbs exactly its
+friction torque).  The clutch is closed above idle speed; at launch it slips
+with the engine held at ``launch_speed_rpm``; the engine brakes (motoring,
+fuel cut) above idle + ``fuel_cut_margin_rpm``.
+
+Parameters: the truck file's [engine] (record ``engine.params``, tables
+:class:`EngineTables`); state ``engine.state``.  References: J. B. Heywood,
+*Internal Combustion Engine Fundamentals*, 2nd ed. (2018), ch. 13 (FMEP,
+Willans line); US EPA GEM Phase 2 (455 hp MY2018 engine rating, 10-speed
+AMT).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import jit
+from .interp import interp1, interp2_regular
+from .sourced import Array, increasing, same_len
+
+RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+
+EngineTables = namedtuple("EngineTables", "full_load_speed_rads full_load_torque_nm fuel_kgps")
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Truck file [engine]: rating, full-load curve, friction and the Willans fuel model."""
+
+    rated_power_kw: float
+    displacement_l: float
+    idle_speed_rpm: float
+    launch_speed_rpm: float
+    full_load_speed_rpm: Array
+    full_load_torque_nm: Array
+    fmep_a_kpa: float
+    fmep_b_kpa_per_rpm: float
+    fmep_c_kpa_per_rpm2: float
+    willans_e0: float
+    willans_speed_opt_rpm: float
+    willans_k_speed: float
+    willans_load_opt: float
+    willans_k_load: float
+    inertia_kgm2: float
+    fuel_density_kg_per_l: float
+    fuel_lhv_mj_per_kg: float
+    fuel_cut_margin_rpm: float
+
+    def _validate(self, where: str) -> None:
+        increasing(where, "full_load_speed_rpm", self.full_load_speed_rpm)
+        same_len(where, "full_load_speed_rpm", self.full_load_speed_rpm,
+                 "full_load_torque_nm", self.full_load_torque_nm)
+
+
+def friction_power_w(engine: Engine, rpm):
+    """Engine friction power [W] from FMEP (four-stroke: one cycle per two revolutions)."""
+    rpm = np.asarray(rpm, dtype=float)
+    fmep_pa = 1e3 * (engine.fmep_a_kpa + engine.fmep_b_kpa_per_rpm * rpm
+                     + engine.fmep_c_kpa_per_rpm2 * rpm**2)
+    return fmep_pa * engine.displacement_l * 1e-3 * rpm / 120.0
+
+
+def willans_efficiency(engine: Engine, rpm, torque_nm):
+    peak = float(np.max(engine.full_load_torque_nm))
+    n = (np.asarray(rpm, dtype=float) - engine.willans_speed_opt_rpm) / 1000.0
+    load = np.asarray(torque_nm, dtype=float) / peak - engine.willans_load_opt
+    e = engine.willans_e0 * (1.0 - engine.willans_k_speed * n**2) * (1.0 - engine.willans_k_load * load**2)
+    return np.clip(e, 0.05, None)
+
+
+@dataclass(frozen=True)
+class FuelMap:
+    """Fuel rate table [kg/s] over engine speed [rad/s] x brake torque [N m]."""
+
+    speed0: float
+    dspeed: float
+    torque0: float
+    dtorque: float
+    fuel_kgps: np.ndarray  # [n_speed, n_torque]
+
+    @property
+    def speeds_rads(self) -> np.ndarray:
+        return self.speed0 + self.dspeed * np.arange(self.fuel_kgps.shape[0])
+
+    @property
+    def torques_nm(self) -> np.ndarray:
+        return self.torque0 + self.dtorque * np.arange(self.fuel_kgps.shape[1])
+
+
+def build_fuel_map(engine: Engine, dspeed_rpm: float = 50.0, dtorque_nm: float = 25.0) -> FuelMap:
+    """Tabulate the Willans/FMEP fuel model on a regular speed x torque grid."""
+    rpm = np.arange(400.0, float(engine.full_load_speed_rpm[-1]) + 2 * dspeed_rpm, dspeed_rpm)
+    tq = np.arange(-600.0, float(np.max(engine.full_load_torque_nm)) + 4 * dtorque_nm, dtorque_nm)
+    R, T = np.meshgrid(rpm, tq, indexing="ij")
+    w = R * RPM
+    p_fric = friction_power_w(engine, R)
+    e = willans_efficiency(engine, R, np.maximum(T, 0.0))
+    p_fuel = np.maximum(T * w + p_fric, 0.0) / e
+    fuel = p_fuel / (engine.fuel_lhv_mj_per_kg * 1e6)
+    return FuelMap(float(rpm[0] * RPM), float(dspeed_rpm * RPM), float(tq[0]), float(dtorque_nm),
+                   np.ascontiguousarray(fuel))
+
+
+def brake_specific_fuel_g_per_kwh(engine: Engine, rpm, torque_nm):
+    """BSFC [g/kWh] of the fuel model at positive brake torque."""
+    fm = build_fuel_map(engine)
+    w = np.asarray(rpm, float) * RPM
+    p = pack(engine, fm)
+    p1 = np.zeros(1, _dtype())
+    p1[0] = tuple(p[n] for n in p1.dtype.names)
+    tab = tables(engine, fm)
+    out = np.empty(np.broadcast(w, torque_nm).shape)
+    for idx, (wi, ti) in enumerate(np.broadcast(w, np.asarray(torque_nm, float))):
+        out.flat[idx] = fuel_rate(p1[0], tab, wi, ti) * 3.6e9 / (ti * wi)
+    return out
+
+
+def _dtype():
+    from .glossary import dtype
+
+    return dtype("engine.params")
+
+
+@jit
+def full_load_torque(tab, omega):
+    """Full-load brake torque [N m] at engine speed ``omega`` [rad/s] (zero past the governor)."""
+    return interp1(omega, tab.full_load_speed_rads, tab.full_load_torque_nm)
+
+
+@jit
+def friction_torque(omega, fa_pa, fb_pa_per_rpm, fc_pa_per_rpm2, displacement_m3):
+    """Motoring (friction) torque [N m] = FMEP * V_d / (4 pi) at ``omega`` [rad/s].
+
+    FMEP = a + b N + c N^2 [Pa] with N in rpm; ``displacement_m3`` [m^3].
+    """
+    rpm = omega / (2.0 * math.pi / 60.0)
+    fmep = fa_pa + fb_pa_per_rpm * rpm + fc_pa_per_rpm2 * rpm * rpm
+    return fmep * displacement_m3 / (4.0 * math.pi)
+
+
+@jit
+def friction(p, omega):
+    """Friction torque [N m] of this engine at ``omega`` [rad/s]."""
+    return friction_torque(omega, p.fmep_a_pa, p.fmep_b_pa_per_rpm, p.fmep_c_pa_per_rpm2,
+                           p.displacement_m3)
+
+
+@jit
+def fuel_rate(p, tab, omega, torque):
+    """Fuel mass rate [kg/s] at engine speed [rad/s] and brake torque [N m] (map); >= 0."""
+    f = interp2_regular(omega, torque, p.fuel_speed0_rads, p.fuel_dspeed_rads,
+                        tab.fuel_kgps.shape[0], p.fuel_torque0_nm, p.fuel_dtorque_nm,
+                        tab.fuel_kgps.shape[1], tab.fuel_kgps)
+    return f if f > 0.0 else 0.0
+
+
+@jit
+def clutch(p, st, w_in, f_req, launch_gear):
+    """Clutch state and engine speed [rad/s] before the step for transmission input ``w_in``.
+
+    The clutch slips with the engine held at launch speed while the truck
+    launches in a start gear (``launch_gear``) below launch speed; it is
+    closed above idle speed.
+    """
+    slipping = w_in < p.launch_speed_rads and f_req > 0.0 and launch_gear
+    st.slipping = slipping
+    st.engaged = w_in >= p.idle_speed_rads and not slipping
+    if slipping:
+        return p.launch_speed_rads
+    if w_in < p.idle_speed_rads:
+        return p.idle_speed_rads
+    return w_in
+
+
+@jit
+def brake_force_max(p, st, w_eng, t_aux, ratio, eta, r_w):
+    """Largest engine-brake force at the wheels [N]: friction + auxiliaries while motoring."""
+    if st.engaged and w_eng > p.idle_speed_rads + p.fuel_cut_margin_rads:
+        return (friction(p, w_eng) + t_aux) * ratio / (eta * r_w)
+    return 0.0
+
+
+@jit
+def operating_point(p, st, f_trac, f_eb, w_in_mid, ratio, eta, r_w):
+    """Clutch torque [N m] and engine speed [rad/s] at the mid-step speed."""
+    if f_trac > 0.0:
+        t_cl = f_trac * r_w / (ratio * eta)
+        if st.slipping or w_in_mid < p.idle_speed_rads:
+            w_e = p.launch_speed_rads if p.launch_speed_rads > w_in_mid else w_in_mid
+        else:
+            w_e = w_in_mid
+    elif f_eb > 0.0:
+        t_cl = -f_eb * r_w * eta / ratio
+        w_e = w_in_mid if w_in_mid > p.idle_speed_rads else p.idle_speed_rads
+    else:
+        t_cl = 0.0
+        w_e = w_in_mid if (st.engaged and w_in_mid > p.idle_speed_rads) else p.idle_speed_rads
+    return t_cl, w_e
+
+
+@jit
+def fuel(p, tab, st, t_cl, w_e, p_aux):
+    """Brake torque (clutch + auxiliaries, at least -friction) and fuel rate; fuel cut when motoring."""
+    t_eng = t_cl + p_aux / w_e
+    t_fric = friction(p, w_e)
+    if t_eng < -t_fric:
+        t_eng = -t_fric
+    mdot = fuel_rate(p, tab, w_e, t_eng)
+    if t_cl < 0.0 and t_eng <= -t_fric + 1e-6:
+        mdot = 0.0  # fuel cut while motoring
+    st.machine_speed_rads = w_e
+    st.machine_torque_nm = t_eng
+    st.fuel_rate_kgps = mdot
+
+
+@jit
+def book(p, st, led, dt):
+    """Fuel energy and the engine's fuel-to-shaft loss into the ledger."""
+    e_fuel = st.fuel_rate_kgps * p.fuel_lhv_j_per_kg * dt
+    led.fuel_mass_kg += st.fuel_rate_kgps * dt
+    led.source_j += e_fuel
+    led.machine_loss_j += e_fuel - st.machine_torque_nm * st.machine_speed_rads * dt
+
+
+def pack(e: Engine, fm: FuelMap) -> dict:
+    """The ``engine.params`` record (SI)."""
+    return {"idle_speed_rads": e.idle_speed_rpm * RPM, "launch_speed_rads": e.launch_speed_rpm * RPM,
+            "governed_speed_rads": float(e.full_load_speed_rpm[-1]) * RPM,
+            "fmep_a_pa": e.fmep_a_kpa * 1e3, "fmep_b_pa_per_rpm": e.fmep_b_kpa_per_rpm * 1e3,
+            "fmep_c_pa_per_rpm2": e.fmep_c_kpa_per_rpm2 * 1e3,
+            "displacement_m3": e.displacement_l * 1e-3,
+            "fuel_lhv_j_per_kg": e.fuel_lhv_mj_per_kg * 1e6,
+            "fuel_cut_margin_rads": e.fuel_cut_margin_rpm * RPM,
+            "engine_inertia_kgm2": e.inertia_kgm2, "fuel_speed0_rads": fm.speed0,
+            "fuel_dspeed_rads": fm.dspeed, "fuel_torque0_nm": fm.torque0,
+            "fuel_dtorque_nm": fm.dtorque}
+
+
+def tables(e: Engine, fm: FuelMap) -> EngineTables:
+    f = np.ascontiguousarray
+    return EngineTables(f(e.full_load_speed_rpm * RPM), f(e.full_load_torque_nm), fm.fuel_kgps)
+
+

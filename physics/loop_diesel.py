@@ -1,0 +1,162 @@
+"""The diesel truck's step loop: its components stepped in a fixed order.
+
+Each step::
+
+    conditions -> road load (aero, grade, tyre) -> driver -> AMT: gear (shift schedule)
+    -> clutch and engine limits, auxiliary torque -> pedals -> motion (speed, position, stops)
+    -> engine operating point (mid-step) -> auxiliaries -> fuel -> tyre temperature -> ledger
+
+The components' parameters and states are records (``dray.physics.glossary``);
+a batch of scenarios runs in one call, one scenario per thread
+(``prange``).  With recording on, every state is copied into its history
+after each step (the per-step trace).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+from numba import njit, prange
+
+from . import _jit  # noqa: F401  (chooses the compiled-code cache folder first)
+from . import amt, diesel_aux, driver, engine, motion, road, tyre
+from ._jit import jit
+
+COMPONENTS = ("motion", "road", "tyre", "driver", "amt", "engine", "diesel_aux")
+Params = namedtuple("Params", COMPONENTS)
+States = namedtuple("States", COMPONENTS)
+# one flat tuple of the components' tables (the parallel loop takes no nested tuples)
+Tables = namedtuple("Tables", amt.GearTables._fields + engine.EngineTables._fields
+                    + diesel_aux.DieselAuxTables._fields)
+
+GO, END = 0, 1
+
+
+@jit
+def _step(p, s, tab, led, g):
+    """One step of ``dt``; returns (GO | END, position, speed at the step's end)."""
+    mp, rp, tp, dp, gp, ep, ap = p
+    ms, rs, ts, ds, gs, es, xs = s
+    dt = mp.dt_s
+    r_w = rp.wheel_radius_m
+    t = ms.time_s
+    v = ms.speed_mps
+    ratios, fd = tab.ratios, gp.final_drive_ratio
+    # ---------------------------------------------------------------- road load, driver
+    motion.conditions(mp, ms, g)
+    t_amb = ms.ambient_temp_k
+    road.step(rp, rs, ms, v)
+    tyre.step(tp, ts, rp, ms, v)
+    f_road = (rs.aero_force_n, ts.roll_force_n, rs.grade_force_n)
+    f_res = rs.aero_force_n + ts.roll_force_n + rs.grade_force_n
+    driver.decide(dp, ds, mp, ms, g.envelope_mps, g.stop_m, g.trace_speed_mps)
+    a_des = ds.accel_demand_mps2
+    lam = ratios[gs.gear - 1] * fd
+    m_eq = road.equivalent_mass(rp.equivalent_mass_kg,
+                                ep.engine_inertia_kgm2 + gp.transmission_inertia_kgm2, lam, r_w)
+    f_req = motion.force_demand(m_eq, a_des, f_res, v)
+    # ---------------------------------------------------------------- AMT: gear
+    w_wheel = v / r_w
+    w_in = w_wheel * lam
+    w_eng = w_in if w_in > ep.idle_speed_rads else ep.idle_speed_rads
+    t_aux_est = diesel_aux.power(ap, tab, t, w_eng, t_amb)[0] / w_eng
+    amt.shift(gp, tab, ep, gs, led, t, v, r_w, (f_req, f_res, m_eq, t_aux_est))
+    gi = gs.gear - 1
+    lam = ratios[gi] * fd
+    eta = tab.efficiencies[gi] * gp.final_drive_efficiency
+    w_in = w_wheel * lam
+    # the engine's inertia joins the vehicle only with the clutch closed
+    j_drive = gp.transmission_inertia_kgm2 + (ep.engine_inertia_kgm2
+                                              if w_in >= ep.launch_speed_rads else 0.0)
+    m_eq = road.equivalent_mass(rp.equivalent_mass_kg, j_drive, lam, r_w)
+    f_req = motion.force_demand(m_eq, a_des, f_res, v)
+    f_shift = motion.shift_interruption(gs, dt)
+    # ---------------------------------------------------------------- clutch and engine limits
+    w_eng = engine.clutch(ep, es, w_in, f_req, gi < gp.launch_gears)
+    t_aux = diesel_aux.power(ap, tab, t, w_eng, t_amb)[0] / w_eng
+    t_clutch_max = engine.full_load_torque(tab, w_eng) - t_aux
+    if t_clutch_max > gp.input_torque_max_nm:
+        t_clutch_max = gp.input_torque_max_nm
+    if t_clutch_max < 0.0:
+        t_clutch_max = 0.0
+    f_trac_max = t_clutch_max * lam * eta / r_w
+    f_tyre = road.traction_limit(rp, ms.grade_rad)
+    if f_trac_max > f_tyre:
+        f_trac_max = f_tyre
+    f_eb_max = engine.brake_force_max(ep, es, w_eng, t_aux, lam, eta, r_w)
+    f_trac, f_eb, f_fric = motion.pedals(dp, ds, mp, rp.mass_kg, f_req, f_trac_max, f_eb_max,
+                                         f_shift)
+    filt = amt.filter_gain(gp, dt)
+    gs.pedal_filtered += (ds.accel_pedal - gs.pedal_filtered) * filt
+    # ---------------------------------------------------------------- motion
+    v_new, f_fric, held = motion.advance(v, dt, m_eq, f_trac, f_eb, f_fric, f_road)
+    if held:
+        f_trac = 0.0
+        f_eb = 0.0
+        f_fric = 0.0
+        if motion.held_at_rest(mp, ms, ds.target_speed_mps, dt):
+            return END, 0.0, 0.0
+    else:
+        ms.stuck_for_s = 0.0
+    v_mid = 0.5 * (v + v_new)
+    s_new, v_new, v_mid, f_fric = motion.arrive(mp, ms, ds, ms.position_m + v_mid * dt, v_new,
+                                                v_mid, f_fric, m_eq, g)
+    ms.traction_force_n = f_trac
+    ms.friction_force_n = f_fric
+    ms.brake_force_n = f_eb + f_fric
+    # ---------------------------------------------------------------- engine (mid-step), fuel
+    w_in_mid = v_mid / r_w * lam
+    t_cl, w_e = engine.operating_point(ep, es, f_trac, f_eb, w_in_mid, lam, eta, r_w)
+    diesel_aux.step(ap, tab, xs, t, w_e, t_amb)
+    engine.fuel(ep, tab, es, t_cl, w_e, xs.aux_power_w)
+    tyre.warm(tp, ts, v_mid, t_amb, dt)
+    # ---------------------------------------------------------------- ledger
+    engine.book(ep, es, led, dt)
+    diesel_aux.book(led, xs, dt)
+    p_trans_in = t_cl * w_in_mid
+    led.clutch_loss_j += (t_cl * w_e - p_trans_in) * dt
+    led.driveline_loss_j += (p_trans_in - (f_trac - f_eb) * v_mid) * dt
+    led.engine_brake_wheel_j += f_eb * v_mid * dt
+    motion.book_road(led, mp, ms, ds, f_road, v_new, v_mid, m_eq)
+    gs.accel_filtered_mps2 += ((v_new - v) / dt - gs.accel_filtered_mps2) * filt
+    return GO, s_new, v_new
+
+
+@jit
+def _trip(b, P, G, T, S, L, H):
+    p = (P.motion[b], P.road[b], P.tyre[b], P.driver[b], P.amt[b], P.engine[b],
+         P.diesel_aux[b])
+    s = (S.motion[b], S.road[b], S.tyre[b], S.driver[b], S.amt[b], S.engine[b],
+         S.diesel_aux[b])
+    mp, ms, led = p[0], s[0], L[b]
+    g = motion.scenario_grid(G, b)
+    motion.start(mp, ms)
+    s[2].tire_temp_k = p[2].tire_temp0_k
+    s[3].integral_mps2 = 0.0
+    amt.start(p[4], T, s[4], ms.speed_mps, p[1].wheel_radius_m)
+    while not ms.done:
+        if ms.time_s >= mp.time_max_s:
+            break
+        code, s_new, v_new = _step(p, s, T, led, g)
+        if code == END:
+            break
+        k = ms.step
+        motion.record(H.motion, b, k, s[0])
+        motion.record(H.road, b, k, s[1])
+        motion.record(H.tyre, b, k, s[2])
+        motion.record(H.driver, b, k, s[3])
+        motion.record(H.amt, b, k, s[4])
+        motion.record(H.engine, b, k, s[5])
+        motion.record(H.diesel_aux, b, k, s[6])
+        if not mp.trace_mode and not ms.dwelling:
+            driver.integrate(p[3], s[3], mp.full_pedal, mp.dt_s)
+        motion.commit(mp, ms, led, s_new, v_new)
+    motion.finish(mp, ms, led, p[1], g)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def run(P, G, T, S, L, H):
+    """Simulate a batch: parameter records ``P``, route grids ``G``, tables ``T``; states
+    ``S`` (final states on return), ledgers ``L``, state histories ``H`` (zero length: off)."""
+    for b in prange(P.motion.shape[0]):
+        _trip(b, P, G, T, S, L, H)

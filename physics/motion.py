@@ -1,0 +1,252 @@
+"""Motion component: longitudinal dynamics, stops and the road side of the energy ledger.
+
+Shared by both powertrains.  Forces are evaluated at the start of the step;
+the speed is advanced explicitly and the position by the trapezoid rule,
+and every power that crosses the wheel is evaluated at the mid-step speed::
+
+    v'    = v + dt (F_trac - F_brake - F_aero - F_roll - F_grade) / M_eq
+    s'    = s + dt (v + v') / 2
+    W_x  += F_x (v + v') / 2 dt        (every force x)
+    E_kin += M_eq (v'^2 - v^2) / 2
+
+so that the wheel work equals the change of kinetic energy plus the
+resistive work exactly and the trip's energy balance closes to round-off.
+A truck at rest stays at rest unless traction beats grade, drag and the
+rolling resistance (no roll-back); a step that would end below zero speed
+ends at rest with the friction brakes taking the rest.  Stops: the truck
+comes to rest at the stop point, dwells, then drives on; after
+``stuck_time_s`` at rest while asked to move the trip ends as stuck.
+
+Parameters: settings and the route (record ``motion.params``, simulator
+constants from ``motion.toml``); state ``motion.state``.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from dataclasses import dataclass
+
+from ._jit import jit
+from .interp import grid_index, lerp
+
+# Route and weather on the route grid, one row per scenario (float arrays [n_scenarios, n_max]).
+RouteGrid = namedtuple("RouteGrid", "elevation_m grade_rad envelope_mps heading_rad temp_k "
+                                    "rho_kgm3 wind_mps wind_from_rad stop_m stop_dwell_s "
+                                    "trace_speed_mps")
+
+
+@jit
+def scenario_grid(g, b):
+    """The route grid of scenario ``b`` (1-D views)."""
+    return RouteGrid(g.elevation_m[b], g.grade_rad[b], g.envelope_mps[b], g.heading_rad[b],
+                     g.temp_k[b], g.rho_kgm3[b], g.wind_mps[b], g.wind_from_rad[b], g.stop_m[b],
+                     g.stop_dwell_s[b], g.trace_speed_mps[b])
+
+
+@jit
+def start(mp, ms):
+    """Departure: at the start of the route at the initial speed."""
+    ms.time_s = 0.0
+    ms.position_m = 0.0
+    ms.speed_mps = mp.initial_speed_mps
+    ms.next_stop = 0
+    ms.dwell_left_s = 0.0
+    ms.dwelling = False
+    ms.done = False
+    ms.stuck = False
+    ms.stuck_for_s = 0.0
+    ms.max_speed_mps = 0.0
+    ms.step = 0
+
+
+@jit
+def conditions(mp, ms, g):
+    """Road and weather at the truck's position (linear between grid points; directions nearest)."""
+    i, w = grid_index(ms.position_m, mp.ds_m, mp.n_points)
+    ms.grade_rad = lerp(g.grade_rad, i, w)
+    ms.ambient_temp_k = lerp(g.temp_k, i, w)
+    ms.air_density = lerp(g.rho_kgm3, i, w)
+    ms.wind_speed_mps = lerp(g.wind_mps, i, w)
+    ms.wind_from_rad = g.wind_from_rad[i] if w < 0.5 else g.wind_from_rad[i + 1]
+    ms.heading_rad = g.heading_rad[i] if w < 0.5 else g.heading_rad[i + 1]
+    ms.elevation_m = lerp(g.elevation_m, i, w)
+
+
+@jit
+def force_demand(m_eq, a_des, f_res, v):
+    """Wheel force the driver asks for [N]: M_eq a_des + road load; none while held at rest."""
+    if v <= 0.0 and a_des <= 0.0:
+        return 0.0
+    return m_eq * a_des + f_res
+
+
+@jit
+def pedals(dp, dst, mp, mass, f_req, f_trac_max, f_elec_max, f_shift):
+    """Pedal positions and wheel forces (traction, electric/engine brake, friction brake) [N].
+
+    Accelerator = demand / available traction; brake pedal = demand /
+    (full_brake_factor * b_max * M).  Braking goes to regeneration or the
+    engine brake first, up to ``f_elec_max``, the rest to the friction
+    brakes; ``f_shift`` is the share of the step with torque (shifts).
+    """
+    acc = 0.0
+    brk_pedal = 0.0
+    f_trac = 0.0
+    f_elec = 0.0
+    f_fric = 0.0
+    if f_req > 0.0:
+        acc = f_req / f_trac_max if f_trac_max > 0.0 else 1.0
+        if acc > 1.0:
+            acc = 1.0
+        f_trac = acc * f_trac_max * f_shift
+    elif f_req < 0.0:
+        brk = -f_req
+        full = dp.decel_max_mps2 * mp.full_brake_factor * mass
+        brk_pedal = brk / full
+        if brk_pedal > 1.0:
+            brk_pedal = 1.0
+            brk = full
+        f_elec = brk if brk < f_elec_max * f_shift else f_elec_max * f_shift
+        f_fric = brk - f_elec
+    dst.accel_pedal = acc
+    dst.brake_pedal = brk_pedal
+    return f_trac, f_elec, f_fric
+
+
+@jit
+def shift_interruption(st, dt):
+    """Share of the step with wheel torque while a shift interrupts it (state with
+    ``shift_left_s``), counting the shift down."""
+    f_shift = 1.0
+    if st.shift_left_s > 0.0:
+        f_shift = 1.0 - st.shift_left_s / dt
+        if f_shift < 0.0:
+            f_shift = 0.0
+        st.shift_left_s -= dt
+    return f_shift
+
+
+@jit
+def advance(v, dt, m_eq, f_trac, f_elec, f_fric, f_res):
+    """Explicit speed update with standstill and no roll-back: (v_new, f_fric, held).
+
+    ``f_res`` = (aero, rolling, grade) forces [N].
+    """
+    f_aero, f_roll, f_grade = f_res
+    if v <= 0.0:
+        # at rest: rolling resistance and brakes hold the truck unless traction wins
+        drive = f_trac - f_grade - f_aero
+        if drive <= f_roll:
+            return 0.0, 0.0, True
+    a = (f_trac - f_elec - f_fric - f_aero - f_roll - f_grade) / m_eq
+    v_new = v + a * dt
+    if v_new < 1e-6:  # at rest (no creeping at round-off speeds)
+        v_new = 0.0
+        # the friction brake delivers what it takes to come to rest at the step's end
+        f_fric = f_trac - f_elec - f_aero - f_roll - f_grade + m_eq * v / dt
+        if f_fric < 0.0:
+            f_fric = 0.0
+    return v_new, f_fric, False
+
+
+@jit
+def held_at_rest(mp, ms, target_speed, dt):
+    """Count time at rest while asked to move; True when the truck is stuck (trip ends)."""
+    if not ms.dwelling and target_speed > mp.stuck_target_mps and not mp.trace_mode:
+        ms.stuck_for_s += dt
+        if ms.stuck_for_s > mp.stuck_time_s:
+            ms.stuck = True
+            return True
+    return False
+
+
+@jit
+def arrive(mp, ms, dst, s_new, v_new, v_mid, f_fric, m_eq, g):
+    """Arrival at the next stop: snap to the stop point, come to rest, start the dwell.
+
+    Returns (s_new, v_new, v_mid, f_fric); resets the driver's integral.
+    """
+    k = ms.next_stop
+    if mp.trace_mode or ms.dwelling or k >= mp.n_stops:
+        return s_new, v_new, v_mid, f_fric
+    d_left = g.stop_m[k] - s_new
+    if d_left <= 0.0 or (v_new <= 0.0 and d_left < mp.stop_snap_m):
+        if v_new > 0.0:
+            # crossed the stop point within the step: the brakes take the rest
+            f_fric += m_eq * v_new / mp.dt_s
+            v_new = 0.0
+            v_mid = 0.5 * ms.speed_mps
+        ms.dwelling = True
+        ms.dwell_left_s = g.stop_dwell_s[k]
+        dst.integral_mps2 = 0.0
+        return g.stop_m[k], v_new, v_mid, f_fric
+    return s_new, v_new, v_mid, f_fric
+
+
+@jit
+def book_road(led, mp, ms, dst, f_res, v_new, v_mid, m_eq):
+    """Road side of the ledger: wheel work of traction, friction brakes and road load."""
+    dt = mp.dt_s
+    f_aero, f_roll, f_grade = f_res
+    v = ms.speed_mps
+    led.traction_wheel_j += ms.traction_force_n * v_mid * dt
+    led.friction_brakes_j += ms.friction_force_n * v_mid * dt
+    led.aero_j += f_aero * v_mid * dt
+    led.rolling_j += f_roll * v_mid * dt
+    led.grade_j += f_grade * v_mid * dt
+    led.inertial_j += 0.5 * m_eq * (v_new * v_new - v * v)
+    if dst.accel_pedal >= mp.full_pedal and v_new < dst.target_speed_mps - mp.miss_speed_mps:
+        led.miss_time_s += dt
+
+
+@jit
+def commit(mp, ms, led, s_new, v_new):
+    """End of the step: advance time, position and speed; count down dwells; is the trip done?"""
+    dt = mp.dt_s
+    ms.step += 1
+    ms.time_s += dt
+    ms.position_m = s_new
+    ms.speed_mps = v_new
+    if v_new > ms.max_speed_mps:
+        ms.max_speed_mps = v_new
+    if ms.dwelling:
+        led.dwell_time_s += dt
+        ms.dwell_left_s -= dt
+        if ms.dwell_left_s <= 1e-9:
+            ms.dwelling = False
+            ms.next_stop += 1
+            if ms.next_stop >= mp.n_stops:
+                ms.done = True
+    if mp.trace_mode and ms.time_s >= mp.trace_dt_s * (mp.n_trace - 1) - 1e-9:
+        ms.done = True
+    if (not mp.trace_mode and ms.position_m >= mp.ds_m * (mp.n_points - 1)
+            and ms.next_stop >= mp.n_stops):
+        ms.done = True
+
+
+@jit
+def finish(mp, ms, led, road, g):
+    """End of the trip: potential energy M g (z_end - z_0), the check of the grade work."""
+    i, w = grid_index(ms.position_m, mp.ds_m, mp.n_points)
+    led.potential_j = road.mass_kg * road.gravity_mps2 * (lerp(g.elevation_m, i, w)
+                                                          - g.elevation_m[0])
+
+
+@jit
+def record(hist, b, k, st):
+    """Copy a state record into its history (the per-step trace) when recording."""
+    if hist.shape[1] > k:
+        hist[b, k] = st
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class MotionConstants:
+    """motion.toml [motion]: the simulator's judgement rules for stops, stuck trucks, misses."""
+
+    stop_snap_m: float
+    stuck_time_s: float
+    stuck_target_mps: float
+    miss_speed_mps: float
+    full_pedal: float
+    full_brake_factor: float

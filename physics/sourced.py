@@ -1,0 +1,120 @@
+"""Sourced parameter files: TOML whose every leaf is ``key = { value = ..., source = "..." }``.
+
+The loader refuses a value without a source, unknown keys (with a "did you
+mean" hint), missing keys and values of the wrong type; units are in the key
+names (``_kg``, ``_kw``, ``_rpm``, ``_degc`` ...).  Each component declares its
+section as a frozen dataclass (optionally with a ``_validate(where)`` method)
+and converts it to SI in its ``pack`` function, the one place units change.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError, did_you_mean
+
+DATA = resources.files("dray.physics") / "data"
+
+
+def read_toml(path: Path | Any) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ParameterError(f"parameter file not found: {path}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {path} is not valid TOML: {exc}") from None
+
+
+def _unwrap(name: str, leaf: Any, where: str) -> Any:
+    if not isinstance(leaf, dict) or "value" not in leaf:
+        raise ParameterError(f"{where}.{name} must be an inline table {{ value = ..., source = \"...\" }}")
+    extra = set(leaf) - {"value", "source"}
+    if extra:
+        raise ParameterError(f"{where}.{name} has unknown field(s) {sorted(extra)}; only value and source")
+    src = leaf.get("source", "")
+    if not isinstance(src, str) or not src.strip():
+        raise ParameterError(f"{where}.{name} has no source: every parameter value must cite one")
+    return leaf["value"]
+
+
+def section(cls: type, data: Any, where: str) -> Any:
+    if not isinstance(data, dict):
+        raise ParameterError(f"missing section [{where}]")
+    names = [f.name for f in fields(cls)]
+    for key in data:
+        if key not in names:
+            raise ParameterError(f"unknown parameter {where}.{key}{did_you_mean(key, names)}")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in data:
+            raise ParameterError(f"missing parameter {where}.{f.name}")
+        raw = _unwrap(f.name, data[f.name], where)
+        kwargs[f.name] = _convert(raw, f.type, f"{where}.{f.name}")
+    obj = cls(**kwargs)
+    check = getattr(obj, "_validate", None)
+    if check:
+        check(where)
+    return obj
+
+
+def _convert(raw: Any, typ: Any, where: str) -> Any:
+    t = str(typ)
+    try:
+        if t == "float":
+            if isinstance(raw, bool):
+                raise TypeError
+            v = float(raw)
+            if not np.isfinite(v):
+                raise ValueError
+            return v
+        if t == "int":
+            if isinstance(raw, bool) or int(raw) != raw:
+                raise TypeError
+            return int(raw)
+        if t == "str":
+            if not isinstance(raw, str):
+                raise TypeError
+            return raw
+        if t == "Array":
+            arr = np.asarray(raw, dtype=np.float64)
+            if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+                raise ValueError
+            arr.setflags(write=False)
+            return arr
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where} = {raw!r} is not a valid {t}") from None
+    raise ParameterError(f"{where}: unsupported type {t}")  # pragma: no cover
+
+
+Array = np.ndarray
+
+
+def increasing(where: str, name: str, x: np.ndarray) -> None:
+    if x.size > 1 and not np.all(np.diff(x) > 0):
+        raise ParameterError(f"{where}.{name} must be strictly increasing, got {x.tolist()}")
+
+
+def same_len(where: str, a: str, xa: np.ndarray, b: str, xb: np.ndarray) -> None:
+    if xa.size != xb.size:
+        raise ParameterError(f"{where}.{a} has {xa.size} values but {where}.{b} has {xb.size}")
+
+
+def known_sections(d: dict, sections: list[str], where: str) -> None:
+    for k in d:
+        if k not in sections:
+            raise ParameterError(f"{where}: unknown section [{k}]{did_you_mean(k, sections)}")
+
+
+def digest(p: Path | Any) -> str:
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+
+

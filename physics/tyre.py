@@ -1,0 +1,129 @@
+"""Tyre component: thermally transient rolling resistance of heavy-truck tyres.
+
+After Hyttinen et al. (climate-tunnel measurements of heavy-truck tyres at
+-30..+25 degC; J. Hyttinen, M. Ussner, R. Osterlof, J. Jerrelind, L. Drugge,
+"Truck tire transient rolling resistance and temperature at varying
+vehicle velocities", Tire Science and Technology 2023, and the 2022 model
+paper of the same group)::
+
+    Crr     = Crr_h + (Crr_0 - Crr_h) exp(-(T_tyre + dT(v)) / lambda)        (T in degC)
+    dT(v)   = T_h + (T_0 - T_h) (2 - 2 / (1 + exp(-v / alpha_v)))
+    dT_tyre/dt = -(T_tyre - T_st(v, T_amb)) / tau(v)
+    T_st    = k v + n - (n - T_aref) exp(-v / gamma) - (T_aref - T_amb)
+    tau(v)  = tau_h + (tau_0 - tau_h) exp(-v / delta_tau)
+    F_roll  = M g Crr cos(alpha)
+
+The fit's temperatures are in degC, as published; the tyre state is in
+kelvin.  Parameters: road_load.toml [tyre] (record ``tyre.params``); state
+``tyre.state``: temperature, this step's Crr and rolling force.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ._jit import jit
+
+@jit
+def crr_transient(tire_k, v, crr_0, crr_h, lam, shift_0, shift_h, alpha_v):
+    """Rolling-resistance coefficient of a heavy-truck tyre (Hyttinen et al. 2022/2023).
+
+    ``tire_k`` tyre temperature [K], ``v`` speed [m/s], ``crr_0``/``crr_h`` [1],
+    ``lam``, ``shift_0``, ``shift_h`` [K], ``alpha_v`` [m/s].
+
+    ``Crr = Crr_m(T_tire + dT(v))`` with ``Crr_m(T) = Crr_h + (Crr_0 - Crr_h) exp(-T/lambda)``
+    (T in degC) and the virtual temperature shift
+    ``dT(v) = T_h + (T_0 - T_h)(2 - 2/(1 + exp(-v/alpha_v)))``, which runs from
+    ``T_0`` at standstill to ``T_h`` at high speed.  (physics.md prints the
+    shift with the opposite sign on the bracket; that form does not give
+    ``T_0`` at zero speed as its own definition says, so the consistent form
+    is used.)
+    """
+    shift = shift_h + (shift_0 - shift_h) * (2.0 - 2.0 / (1.0 + math.exp(-v / alpha_v)))
+    t_eff = tire_k - 273.15 + shift
+    return crr_h + (crr_0 - crr_h) * math.exp(-t_eff / lam)
+
+
+@jit
+def tire_steady_temp(v, amb_k, k, n, gamma, t_aref):
+    """Stabilised tyre shoulder temperature [K]; equals ambient at standstill.
+
+    ``v`` [m/s], ``amb_k`` [K], ``k`` [K s/m], ``n`` [degC], ``gamma`` [m/s], ``t_aref`` [degC].
+
+    ``T_st = k v + n - (n - T_aref) exp(-v/gamma) - (T_aref - T_amb)`` (degC form).
+    """
+    amb_c = amb_k - 273.15
+    t = k * v + n - (n - t_aref) * math.exp(-v / gamma) - (t_aref - amb_c)
+    return t + 273.15
+
+
+@jit
+def tire_time_constant(v, tau_0, tau_h, delta_tau):
+    """tau(v) = tau_h + (tau_0 - tau_h) exp(-v/delta_tau) [s]."""
+    return tau_h + (tau_0 - tau_h) * math.exp(-v / delta_tau)
+
+
+@jit
+def tire_temp_step(tire_k, v, amb_k, dt, k, n, gamma, t_aref, tau_0, tau_h, delta_tau):
+    """Advance dT/dt = -(T - T_st)/tau(v) by ``dt`` [s] (exact for constant v over the step)."""
+    t_st = tire_steady_temp(v, amb_k, k, n, gamma, t_aref)
+    tau = tire_time_constant(v, tau_0, tau_h, delta_tau)
+    return t_st + (tire_k - t_st) * math.exp(-dt / tau)
+
+
+@jit
+def rolling_force(mass, g, crr, alpha):
+    """F_roll = M g Crr cos(alpha) [N]; ``mass`` [kg], ``g`` [m/s^2], ``alpha`` [rad].
+
+    Acts against motion; at rest the motion component lets it hold the truck.
+    """
+    return mass * g * crr * math.cos(alpha)
+
+
+@jit
+def step(p, st, road, ms, v):
+    """Crr and rolling force at the start of the step (tyre temperature of the last step)."""
+    st.crr = crr_transient(st.tire_temp_k, v, p.crr_0, p.crr_h, p.lambda_degc, p.shift_0_degc,
+                           p.shift_h_degc, p.alpha_shift_mps)
+    st.roll_force_n = rolling_force(road.mass_kg, road.gravity_mps2, st.crr, ms.grade_rad)
+
+
+@jit
+def warm(p, st, v_mid, amb_k, dt):
+    """Tyre temperature at the end of the step, driven at the mid-step speed ``v_mid`` [m/s]."""
+    st.tire_temp_k = tire_temp_step(st.tire_temp_k, v_mid, amb_k, dt, p.k_degc_per_mps,
+                                    p.n_degc, p.gamma_mps, p.t_aref_degc, p.tau_0_s, p.tau_h_s,
+                                    p.delta_tau_mps)
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class Tyre:
+    """road_load.toml [tyre]: the transient rolling-resistance fit and rotating mass."""
+
+    crr_0: float
+    crr_h: float
+    lambda_degc: float
+    shift_0_degc: float
+    shift_h_degc: float
+    alpha_shift_mps: float
+    tau_0_s: float
+    tau_h_s: float
+    delta_tau_mps: float
+    k_degc_per_mps: float
+    n_degc: float
+    gamma_mps: float
+    t_aref_degc: float
+    rotating_mass_fraction: float
+
+
+def pack(tyre: Tyre, start_temp_k: float) -> dict:
+    """The ``tyre.params`` record; tyres start at ``start_temp_k`` (cold start: ambient)."""
+    return {"crr_0": tyre.crr_0, "crr_h": tyre.crr_h, "lambda_degc": tyre.lambda_degc,
+            "shift_0_degc": tyre.shift_0_degc, "shift_h_degc": tyre.shift_h_degc,
+            "alpha_shift_mps": tyre.alpha_shift_mps, "tau_0_s": tyre.tau_0_s,
+            "tau_h_s": tyre.tau_h_s, "delta_tau_mps": tyre.delta_tau_mps,
+            "k_degc_per_mps": tyre.k_degc_per_mps, "n_degc": tyre.n_degc,
+            "gamma_mps": tyre.gamma_mps, "t_aref_degc": tyre.t_aref_degc,
+            "tire_temp0_k": start_temp_k}

@@ -1,0 +1,70 @@
+"""dray's closed vocabularies: the names of trucks, body configurations and drivers.
+
+Each is a ``str`` enum (:class:`enum.StrEnum`): a member *is* its name as a
+string (``Truck.diesel == "diesel"``; ``json.dumps`` writes ``"diesel"``;
+Parquet, CSV and spreadsheets store the plain string), so one definition serves
+as the command line's option type (typer shows and checks the choices), the
+service's pydantic field type and the library's checks (:meth:`Vocabulary.check`).
+``dray.datasets.vocabulary`` adds ports, day types and trip directions.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import ClassVar, Self
+
+from .errors import DrayError, DrayUsageError, ScenarioError, check_choice
+
+
+class Vocabulary(StrEnum):
+    """A closed set of names; ``label`` is how messages call one of them (``"truck"``)."""
+
+    label: ClassVar[str]
+
+    def __init_subclass__(cls, *, label: str = "", **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.label = label
+
+    @classmethod
+    def check(cls, value: object, error: type[DrayError] = ScenarioError) -> Self:
+        """The member named ``value``; else ``error``, naming the value and the valid names."""
+        if isinstance(value, cls):
+            return value
+        check_choice(cls.label, value, cls, error)  # type: ignore[arg-type]
+        return cls(value)
+
+    @classmethod
+    def parse(cls, value: object) -> Self:
+        """:meth:`check` of a command-line value (typer's ``parser=``): a bad one is a usage
+        error, ``dray: error: unknown truck 'x'; valid: electric, diesel`` and exit code 2."""
+        return cls.check(value, DrayUsageError)
+
+
+class Truck(Vocabulary, label="truck"):
+    """The two tractors: battery-electric and diesel (``data/trucks/<name>_tractor.toml``)."""
+
+    electric = "electric"
+    diesel = "diesel"
+
+
+class Config(Vocabulary, label="configuration"):
+    """What the tractor pulls: a container on a chassis, nothing (bobtail) or a flatbed trailer."""
+
+    container = "container"
+    bobtail = "bobtail"
+    flatbed = "flatbed"
+
+
+class Driver(Vocabulary, label="driver"):
+    """Driver behaviour models (the sections of ``data/drivers.toml``)."""
+
+    conservative = "conservative"
+    calm = "calm"
+    aggressive = "aggressive"
+
+
+TRUCKS: tuple[Truck, ...] = tuple(Truck)
+CONFIGS: tuple[Config, ...] = tuple(Config)
+DRIVERS: tuple[Driver, ...] = tuple(Driver)
+
+__all__ = ["CONFIGS", "DRIVERS", "TRUCKS", "Config", "Driver", "Truck", "Vocabulary"]
