@@ -8,12 +8,14 @@ from typing import Annotated
 
 import typer
 
+from dray.datasets.vocabulary import Config, Port, Truck
+
 
 def fleet_cmd(
-    port: Annotated[str, typer.Option(help="savannah, houston or seattle_tacoma.")] = "savannah",
+    port: Annotated[Port, typer.Option(parser=Port.parse, help="Port.")] = Port.savannah,
     trucks: Annotated[int, typer.Option(help="Number of trucks.")] = 40,
     annual_miles: Annotated[float, typer.Option(help="Miles per truck and year.")] = 60_000.0,
-    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    truck: Annotated[Truck, typer.Option(parser=Truck.parse, help="Truck.")] = Truck.electric,
     battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric; default "
                                                            "the truck's).")] = None,
     soc0: Annotated[float, typer.Option(help="State of charge leaving the depot.")] = 0.9,
@@ -21,7 +23,8 @@ def fleet_cmd(
     payload_dist: Annotated[str, typer.Option(help="uniform:LO:HI, normal:MEAN:SD, fixed:KG or "
                                                    "mix:SHARE_EMPTY:LO:HI [kg].")] =
         "uniform:0:18000",
-    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
+        Config.container,
     price_kwh: Annotated[float, typer.Option(help="Electricity price per kWh at the charger.")] =
         0.20,
     price_l: Annotated[float, typer.Option(help="Diesel price per litre.")] = 1.00,

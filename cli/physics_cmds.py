@@ -15,17 +15,7 @@ import typer
 
 from dray.files import atomic_write
 from dray.physics.errors import DrayUsageError
-
-TRUCKS = ["electric", "diesel"]
-
-
-def _choice(name: str, value: str, options: list[str]) -> str:
-    from dray.physics.errors import did_you_mean
-
-    if value not in options:
-        raise DrayUsageError(f"unknown {name} '{value}'{did_you_mean(value, options)}; valid: "
-                             f"{', '.join(options)}")
-    return value
+from dray.physics.vocabulary import Config, Driver, Truck
 
 
 def load_route_or_cycle(path: Path):
@@ -52,11 +42,12 @@ def _check_out(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
 def simulate_cmd(
     path: Annotated[Path, typer.Argument(help="Route (.geojson/.json) or drive cycle (.csv: "
                                               "cycSecs,cycMps,cycGrade or time_s,speed_mps,grade).")],
-    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    truck: Annotated[Truck, typer.Option(parser=Truck.parse, help="Truck.")] = Truck.electric,
     payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
     gross_mass_kg: Annotated[float | None, typer.Option(help="Gross vehicle mass [kg] instead "
                                                              "of a payload.")] = None,
-    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
+        Config.container,
     battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric; default "
                                                            "450, nearest whole parallel count).")] = None,
     soc0: Annotated[float | None, typer.Option(help="Initial state of charge 0..1 (electric; "
@@ -69,7 +60,8 @@ def simulate_cmd(
     wind_mps: Annotated[float, typer.Option(help="Wind speed [m/s].")] = 0.0,
     wind_from_deg: Annotated[float, typer.Option(help="Direction the wind blows from [deg, 0 = "
                                                       "north].")] = 0.0,
-    driver: Annotated[str, typer.Option(help="conservative, calm or aggressive.")] = "conservative",
+    driver: Annotated[Driver, typer.Option(parser=Driver.parse, help="Driver model.")] =
+        Driver.conservative,
     pack_temp_c: Annotated[float | None, typer.Option(help="Pack temperature at departure "
                                                            "[degC] (default: ambient).")] = None,
     dt: Annotated[float, typer.Option(help="Time step [s].")] = 1.0,
@@ -83,14 +75,11 @@ def simulate_cmd(
     """Simulate one trip and print its summary (physics.md section 9)."""
     from dray.physics import Settings, Weather, make_vehicle, simulate
 
-    _choice("truck", truck, TRUCKS)
-    _choice("configuration", config, ["container", "bobtail", "flatbed"])
-    _choice("driver", driver, ["conservative", "calm", "aggressive"])
     if payload_kg is not None and gross_mass_kg is not None:
         raise DrayUsageError("give either --payload-kg or --gross-mass-kg, not both")
     if air_density is not None and pressure_pa is not None:
         raise DrayUsageError("give either --air-density or --pressure-pa, not both")
-    if truck == "diesel" and (battery_kwh is not None or soc0 is not None):
+    if truck == Truck.diesel and (battery_kwh is not None or soc0 is not None):
         raise DrayUsageError("--battery-kwh and --soc0 apply to --truck electric only")
     if not math.isfinite(dt) or not 0.01 <= dt <= 2.0:
         raise DrayUsageError(f"--dt {dt:g} s is outside the valid range 0.01..2 s")
@@ -191,13 +180,14 @@ def _console():
 
 
 def performance_cmd(
-    truck: Annotated[str | None, typer.Option(help="electric or diesel (default: both).")] = None,
+    truck: Annotated[Truck | None, typer.Option(parser=Truck.parse, help="Truck (default: "
+                                                                         "both).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object (per truck).")] = False,
 ) -> None:
     """Performance figures at 27.2 t and 25 degC beside the reference values."""
     from dray.physics.performance import LABELS, REFERENCE, REQUIREMENT, performance_table
 
-    trucks = TRUCKS if truck is None else [_choice("truck", truck, TRUCKS)]
+    trucks = list(Truck) if truck is None else [truck]
     tables = {t: performance_table(t) for t in trucks}
     if as_json:
         for t in trucks:

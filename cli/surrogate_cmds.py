@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from dray.datasets.vocabulary import Config, DayType, Direction, Port, Truck
 from dray.physics.errors import DrayUsageError
 
 surrogate_app = typer.Typer(name="surrogate", add_completion=False, no_args_is_help=True,
@@ -81,13 +82,15 @@ def export_cmd(
                                                         "(20 points) payload_kg=0:18000:7 "
                                                         "temp_c=0:35:8)."
                                                    )] = None,
-    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    truck: Annotated[Truck, typer.Option(parser=Truck.parse, help="Truck.")] = Truck.electric,
     model_name: Annotated[str | None, typer.Option(help="Model in the folder (default: the "
                                                         "folder's default for the truck).")] = None,
-    port: Annotated[str, typer.Option(help="Port whose typical route is used: savannah, "
-                                           "houston, seattle_tacoma.")] = "savannah",
-    direction: Annotated[str, typer.Option(help="outbound or inbound.")] = "outbound",
-    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    port: Annotated[Port, typer.Option(parser=Port.parse, help="Port whose typical routes are "
+                                                              "used.")] = Port.savannah,
+    direction: Annotated[Direction, typer.Option(parser=Direction.parse, help="Trip direction.")] =
+        Direction.outbound,
+    config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
+        Config.container,
     strict: Annotated[bool, typer.Option(help="Refuse grid points outside the training "
                                               "ranges.")] = False,
     service_workbook: Annotated[Path | None, typer.Option(help="Also write a workbook that asks "
@@ -99,8 +102,6 @@ def export_cmd(
     """Spreadsheet exports: a lookup table with interpolating formulas; a WEBSERVICE() workbook."""
     from dray.surrogate.lookup import build_lookup, parse_grid, write_lookup, write_service_workbook
 
-    if truck not in ("electric", "diesel"):
-        raise DrayUsageError(f"unknown truck '{truck}'; valid: electric, diesel")
     if lookup_table is None and service_workbook is None:
         raise DrayUsageError("nothing to export: give --lookup-table OUT.xlsx|OUT.csv and/or "
                              "--service-workbook OUT.xlsx")
@@ -135,17 +136,19 @@ def predict_cmd(
     route: Annotated[Path, typer.Argument(help="Route .geojson (several routes in a "
                                                "FeatureCollection by a 'route' property), or a "
                                                "folder of routes.")],
-    truck: Annotated[str, typer.Option(help="electric or diesel.")] = "electric",
+    truck: Annotated[Truck, typer.Option(parser=Truck.parse, help="Truck.")] = Truck.electric,
     payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
     gross_mass_kg: Annotated[float | None, typer.Option(help="Gross mass [kg] instead of a "
                                                              "payload.")] = None,
-    config: Annotated[str, typer.Option(help="container, bobtail or flatbed.")] = "container",
+    config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
+        Config.container,
     battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric).")] = None,
     soc0: Annotated[float | None, typer.Option(help="Initial SoC (electric).")] = None,
-    port: Annotated[str | None, typer.Option(help="Weather from this port's climatology: "
-                                                  "savannah, houston, seattle_tacoma.")] = None,
+    port: Annotated[Port | None, typer.Option(parser=Port.parse, help="Weather from this "
+                                                                     "port's climatology.")] = None,
     month: Annotated[int | None, typer.Option(help="Month 1..12 (with --port).")] = None,
-    day_type: Annotated[str | None, typer.Option(help="cold, nominal or hot (with --port).")] = None,
+    day_type: Annotated[DayType | None, typer.Option(parser=DayType.parse, help="Day of the month "
+                                                     "(with --port; default nominal).")] = None,
     temp_c: Annotated[float | None, typer.Option(help="Ambient temperature [degC] (default "
                                                       "25).")] = None,
     wind_mps: Annotated[float, typer.Option(help="Wind speed [m/s].")] = 0.0,
@@ -161,10 +164,6 @@ def predict_cmd(
     """Predict trip energy with the surrogate (milliseconds), with its interval."""
     from dray.surrogate.predict import predict
 
-    if truck not in ("electric", "diesel"):
-        raise DrayUsageError(f"unknown truck '{truck}'; valid: electric, diesel")
-    if day_type is not None and day_type not in ("cold", "nominal", "hot"):
-        raise DrayUsageError(f"unknown day type '{day_type}'; valid: cold, nominal, hot")
     rows = predict(route, truck=truck, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
                    config=config, battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c, port=port,
                    month=month, day_type=day_type, wind_mps=wind_mps,
@@ -174,7 +173,7 @@ def predict_cmd(
         if as_json:
             typer.echo(json.dumps(r))
             continue
-        key = "energy_kwh" if truck == "electric" else "fuel_l"
+        key = "energy_kwh" if truck == Truck.electric else "fuel_l"
         u = r["unit"]
         line = (f"{r['route']}: {r[key]:.1f} {u} ({r['per_100km']:.1f} {u}/100 km over "
                 f"{r['distance_km']:.1f} km), {r['interval_level'] * 100:.0f} % interval "

@@ -31,25 +31,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from dray.physics.errors import DrayError, did_you_mean
+from dray.physics.errors import SpecError, did_you_mean
 
-from .ports import PORTS
-from .weather import DAY_TYPES
+from .vocabulary import Config, DayType, Direction, Driver, Port, Truck
 
 SPECS = resources.files("dray.datasets") / "data" / "specs"
 BUILTIN = ("default", "holdout")
 
 CATEGORICAL = {
-    "port": list(PORTS), "direction": ["outbound", "inbound"], "month": list(range(1, 13)),
-    "day_type": list(DAY_TYPES), "truck": ["electric", "diesel"],
-    "config": ["container", "bobtail", "flatbed"], "driver": ["conservative", "calm", "aggressive"],
+    "port": list(Port), "direction": list(Direction), "month": list(range(1, 13)),
+    "day_type": list(DayType), "truck": list(Truck), "config": list(Config),
+    "driver": list(Driver),
 }
 CONTINUOUS = {"payload_kg": (0.0, 20_000.0), "soc0": (0.05, 1.0)}
 ALL_FACTORS = [*CATEGORICAL, "route", "battery_kwh", *CONTINUOUS]
-
-
-class SpecError(DrayError):
-    exit_code = 2
 
 
 @dataclass(frozen=True)
@@ -216,7 +211,7 @@ def _route_files(folder: Any, raw: dict, where: str) -> tuple[dict, int]:
     base = Path(str(folder)).expanduser()
     if not base.is_dir():
         raise SpecError(f"spec {where}: routes.folder {base} is not a folder")
-    ports = raw.get("factors", {}).get("port", {}).get("levels", list(PORTS))
+    ports = raw.get("factors", {}).get("port", {}).get("levels", list(Port))
     files = {}
     for port in ports:
         found = sorted((base / str(port)).glob("*.geojson"))

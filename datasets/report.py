@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from .build import read_dataset, read_manifest
+from .vocabulary import Direction
 
 BANDS = (("lt80", 0.0, 80.0), ("80_240", 80.0, 240.0), ("240_400", 240.0, 1e9))
 SEASONS = ("winter", "spring", "summer", "autumn")
@@ -66,7 +67,7 @@ def _markdown(tab: pd.DataFrame, man: dict) -> str:
             continue
         unit = "kWh/100 km" if truck == "electric" else "L/100 km"
         lines += [f"## {truck}: {unit}, mean +- sd (n)", ""]
-        cols = [(b, d) for b, _, _ in BANDS for d in ("outbound", "inbound")]
+        cols = [(b, d) for b, _, _ in BANDS for d in Direction]
         lines.append("| port | season | " + " | ".join(f"{b} {d}" for b, d in cols) + " |")
         lines.append("|---|---|" + "---|" * len(cols))
         for port in sorted(t.port.unique()):

@@ -30,7 +30,6 @@ from dray.physics.route import Route
 from .ports import PORTS, Port
 
 MPH_KPH = 1.609344
-DIRECTIONS = ("outbound", "inbound")
 STEP_M = 250.0  # vertex spacing of generated polylines
 
 

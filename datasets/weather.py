@@ -38,8 +38,8 @@ from dray.physics.errors import DrayError, ScenarioError
 from dray.physics.route import Route
 
 from .ports import PORTS, Port
+from .vocabulary import DayType
 
-DAY_TYPES = ("cold", "nominal", "hot")
 LAPSE_K_PER_M = 0.0065
 NOON_SHARE_OF_RANGE = 0.3
 AR1 = 0.7
@@ -103,8 +103,7 @@ def representative_days(temps_c: np.ndarray) -> dict[str, int]:
 def trip_day(port: Port, route: Route, direction: str, month: int, day_type: str, seed: int,
              route_key: int, places: np.ndarray) -> TripDay:
     """Weather of a trip on the representative ``day_type`` of ``month``."""
-    if day_type not in DAY_TYPES:
-        raise ScenarioError(f"unknown day type '{day_type}'; valid: {', '.join(DAY_TYPES)}")
+    DayType.check(day_type)
     temps = _route_month(port, route, direction, month, seed, route_key, places)
     d = representative_days(temps)[day_type]
     return _day(port, route, month, seed, route_key, places, temps, d, day_type)

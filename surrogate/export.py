@@ -21,17 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dray.physics.errors import DrayError, DrayWarning
+from dray.physics.errors import DrayWarning, ModelError, OutOfRangeError
 
 SHIPPED = resources.files("dray.models")
-
-
-class ModelError(DrayError):
-    pass
-
-
-class OutOfRangeError(DrayError):
-    pass
 
 
 def _sha256_bytes(data: bytes) -> str:

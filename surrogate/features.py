@@ -16,6 +16,8 @@ from functools import lru_cache
 import numpy as np
 import pandas as pd
 
+from dray.physics.vocabulary import Truck
+
 
 @dataclass(frozen=True)
 class Feature:
@@ -111,7 +113,7 @@ def feature_names(truck: str) -> list[str]:
 def glossary_markdown() -> str:
     lines = ["| feature | unit | meaning | valid range |", "|---|---|---|---|"]
     seen = set()
-    for truck in ("electric", "diesel"):
+    for truck in Truck:
         for f in FEATURES[truck]:
             if f.name not in seen:
                 seen.add(f.name)

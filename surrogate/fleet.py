@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dray.physics.errors import DrayUsageError, check_choice, check_range
+from dray.datasets.vocabulary import Direction, Port, Truck
+from dray.physics.errors import DrayUsageError, check_range
 
 KM_PER_MILE = 1.609344
 YEAR = 2023  # the synthetic months' calendar (day counts)
@@ -60,10 +61,8 @@ class FleetSpec:
         return make_vehicle(self.truck, config=self.config, payload_kg=payload_kg, **kw)
 
     def validate(self) -> None:
-        from dray.datasets.ports import PORTS
-
-        check_choice("port", self.port, PORTS, DrayUsageError)
-        check_choice("truck", self.truck, ("electric", "diesel"), DrayUsageError)
+        Port.check(self.port, DrayUsageError)
+        Truck.check(self.truck, DrayUsageError)
         check_range("--trucks", self.trucks, 1, 10_000, error=DrayUsageError)
         check_range("--annual-miles", self.annual_miles, 1_000.0, 250_000.0, "mi",
                     DrayUsageError)
@@ -128,7 +127,7 @@ def _pool(port_name: str, n: int, lo: float, hi: float, seed: int):
     for i in range(n):
         spec = RouteSpec(port_name, i, seed, route_distance_km(port_name, i, seed, lo, hi))
         both = {}
-        for direction in ("outbound", "inbound"):
+        for direction in Direction:
             r = to_route(route_geojson(port, spec, direction))
             both[direction] = (r, route_stats(r), major_places(r))
         out.append((spec, both))
@@ -151,7 +150,7 @@ def itineraries(spec: FleetSpec) -> pd.DataFrame:
             while km < target:
                 i = int(rng.integers(len(pool)))
                 day = min(days, 1 + int(km / target * days))
-                for direction in ("outbound", "inbound"):
+                for direction in Direction:
                     rows.append((truck + 1, month, day, i, direction, lengths[i]))
                 km += 2.0 * lengths[i]
     df = pd.DataFrame(rows, columns=["truck", "month", "day", "route", "direction",

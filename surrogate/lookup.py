@@ -31,19 +31,18 @@ import numpy as np
 import pandas as pd
 
 from dray.files import atomic_write
-from dray.physics.errors import DrayUsageError
+from dray.physics.errors import DrayUsageError, OutOfRangeError
+from dray.physics.vocabulary import CONFIGS, TRUCKS, Truck
 
-from .export import OutOfRangeError, Predictor, load_model
+from .export import Predictor, load_model
 
 # input -> (unit, meaning, trucks it applies to)
 AXES = {
-    "distance_km": ("km", "trip distance (the port's typical routes of this length)",
-                    ("electric", "diesel")),
-    "payload_kg": ("kg", "payload", ("electric", "diesel")),
-    "temp_c": ("degC", "ambient temperature (uniform; pack and tyres soaked to it)",
-               ("electric", "diesel")),
-    "battery_kwh": ("kWh", "pack nominal energy", ("electric",)),
-    "soc0": ("1", "state of charge at departure", ("electric",)),
+    "distance_km": ("km", "trip distance (the port's typical routes of this length)", TRUCKS),
+    "payload_kg": ("kg", "payload", TRUCKS),
+    "temp_c": ("degC", "ambient temperature (uniform; pack and tyres soaked to it)", TRUCKS),
+    "battery_kwh": ("kWh", "pack nominal energy", (Truck.electric,)),
+    "soc0": ("1", "state of charge at departure", (Truck.electric,)),
 }
 DEFAULT_GRID = {"distance_km": "10,15,20,25,30,40,50,60,70,80,100,120,140,160,180,200,250,300,"
                                "350,390",
@@ -241,11 +240,10 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
                  port: str = "savannah", direction: str = "outbound", config: str = "container",
                  defaults: dict | None = None, strict: bool = False) -> LookupTable:
     """Predict every grid point (and every cell centre, to measure the interpolation error)."""
-    from dray.datasets.ports import PORTS
-    from dray.physics.errors import check_choice
+    from dray.datasets.vocabulary import Direction, Port
 
-    check_choice("direction", direction, ("outbound", "inbound"))
-    check_choice("port", port, PORTS)
+    Direction.check(direction)
+    Port.check(port)
     predictor = load_model(model, truck, model_name)
     truck = predictor.card["truck"]
     spec = parse_grid(None) if grid is None else grid
@@ -397,7 +395,7 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
     for k, v in table.fixed.items():
         meaning = {"port": "the port whose typical routes are used",
                    "direction": "outbound from the port or inbound to it",
-                   "config": "container, bobtail or flatbed",
+                   "config": f"{', '.join(CONFIGS[:-1])} or {CONFIGS[-1]}",
                    "wind_mps": "the port's annual mean wind speed",
                    "wind_from_deg": "the port's prevailing wind direction (speed-weighted)"
                    }.get(k, AXES.get(k, ("", ""))[1])
@@ -509,9 +507,7 @@ def write_service_workbook(out: Path, url: str = "http://127.0.0.1:8000",
     from openpyxl import Workbook
     from openpyxl.styles import Font, PatternFill
 
-    from dray.physics.errors import check_choice
-
-    check_choice("truck", truck, ("electric", "diesel"))
+    Truck.check(truck)
     if not url.startswith(("http://", "https://")):
         raise DrayUsageError(f"--url {url}: expected http://HOST:PORT")
     wb = Workbook()

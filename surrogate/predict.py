@@ -12,10 +12,10 @@ lightgbm nor the training code.
 from __future__ import annotations
 
 import json
-import warnings
 from pathlib import Path
 
-from dray.physics.errors import DrayError, DrayUsageError, DrayWarning
+from dray.physics.errors import DrayError, DrayUsageError, recorded_warnings
+from dray.physics.vocabulary import Truck
 
 from .export import load_model
 from .features import trip_features
@@ -40,9 +40,18 @@ def _cached_model(model, truck, name):
     return hit[1]
 
 
+def _read(read, *args, **kwargs):
+    """``(route, warnings)``: the route ``read`` gives and the messages of the DrayWarnings
+    raised while reading it."""
+    with recorded_warnings() as caught:
+        route = read(*args, **kwargs)
+    return route, [str(w) for w in caught]
+
+
 def _routes(path: Path):
-    """Routes of a file (one route, or several in a FeatureCollection grouped by the
-    ``route`` property) or of every .geojson/.json file in a folder."""
+    """``(route, warnings)`` of each route of a file (one route, or several in a
+    FeatureCollection grouped by the ``route`` property) or of every .geojson/.json file
+    in a folder; ``warnings`` are the messages of that route's reading."""
     from dray.physics import parse_geojson, read_geojson
 
     if path.is_dir():
@@ -57,7 +66,7 @@ def _routes(path: Path):
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
-        yield read_geojson(path)  # the reader gives the precise error
+        yield _read(read_geojson, path)  # the reader gives the precise error
         return
     if isinstance(obj, dict) and obj.get("type") == "FeatureCollection":
         names = [(f.get("properties") or {}).get("route") for f in obj.get("features") or []
@@ -67,9 +76,9 @@ def _routes(path: Path):
             for n in distinct:
                 sub = dict(obj, features=[f for f in obj["features"]
                                           if (f.get("properties") or {}).get("route") == n])
-                yield parse_geojson(sub, name=str(n))
+                yield _read(parse_geojson, sub, name=str(n))
             return
-    yield read_geojson(path)
+    yield _read(read_geojson, path)
 
 
 def _weather(route, temp_c, port, month, day_type, wind_mps, wind_from_deg, air_density,
@@ -105,25 +114,19 @@ def predict(route, *, truck: str = "electric", payload_kg: float | None = None,
     """Predict one or more trips; ``route`` is a path (file or folder) or a Route."""
     from dray.physics import Route, make_vehicle
 
-    key, unit = UNITS[truck]
+    key, unit = UNITS[Truck.check(truck)]
     veh = make_vehicle(truck, config=config, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
                        battery_kwh=battery_kwh, soc0=soc0)
-    with warnings.catch_warnings(record=True) as route_warnings:
-        warnings.simplefilter("always", DrayWarning)
-        routes = [route] if isinstance(route, Route) else list(_routes(Path(route)))
+    routes = [(route, [])] if isinstance(route, Route) else list(_routes(Path(route)))
     predictor = _cached_model(model, truck, model_name)
     out = []
-    for r in routes:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", DrayWarning)
+    for r, read_msgs in routes:
+        with recorded_warnings() as caught:
             wx = _weather(r, temp_c, port, month, day_type, wind_mps, wind_from_deg,
                           air_density, pressure_pa)
             X = trip_features(r, wx, veh)
         res = predictor.predict(X, strict=strict).iloc[0]
-        msgs = [str(w.message) for w in [*route_warnings, *caught]
-                if issubclass(w.category, DrayWarning)
-                and (len(routes) == 1 or f"'{r.name}'" in str(w.message))]
-        msgs += list(res["warnings"])
+        msgs = [*read_msgs, *(str(w) for w in caught), *res["warnings"]]
         row = {"route": r.name, "truck": truck, key: float(res["energy"]),
                "per_100km": float(res["per_100km"]), "unit": unit,
                "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),

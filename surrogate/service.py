@@ -35,17 +35,16 @@ import gc
 import json
 import math
 import os
-import warnings
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
 
-from dray.physics.errors import DrayError, DrayWarning
+from dray.datasets.vocabulary import Config, DayType, Direction, Port, Truck
+from dray.physics.errors import DrayError, ModelError, recorded_warnings
 
-from .export import ModelError, Predictor, load_model, range_message
+from .export import Predictor, load_model, range_message
 
 MAX_BODY_BYTES = 2_000_000
 MAX_TRIPS = 1000
@@ -53,20 +52,20 @@ MAX_TRIPS = 1000
 
 class Trip(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    truck: Literal["electric", "diesel"] = "electric"
+    truck: Truck = Truck.electric
     route: dict | None = Field(None, description="GeoJSON route (LineString, "
                                "MultiLineString, Feature or FeatureCollection)")
     features: dict[str, float] | None = Field(None, description="a complete feature row "
                                               "instead of a route (see /v1/models)")
     payload_kg: float | None = None
     gross_mass_kg: float | None = None
-    config: Literal["container", "bobtail", "flatbed"] = "container"
+    config: Config = Config.container
     battery_kwh: float | None = None
     soc0: float | None = None
     temp_c: float | None = None
-    port: Literal["savannah", "houston", "seattle_tacoma"] | None = None
+    port: Port | None = None
     month: int | None = Field(None, ge=1, le=12)
-    day_type: Literal["cold", "nominal", "hot"] | None = None
+    day_type: DayType | None = None
     wind_mps: float = Field(0.0, ge=0.0, le=40.0)
     wind_from_deg: float = Field(0.0, ge=-360.0, le=360.0)
     model: str | None = None
@@ -333,8 +332,7 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
 
             from .features import trip_features
 
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", DrayWarning)
+            with recorded_warnings() as caught:
                 r = parse_geojson(t.route, name=str(t.route.get("name", "route")))
                 veh = make_vehicle(t.truck, config=t.config, payload_kg=t.payload_kg,
                                    gross_mass_kg=t.gross_mass_kg, battery_kwh=t.battery_kwh,
@@ -342,7 +340,7 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                 wx = _weather(r, t.temp_c, t.port, t.month, t.day_type, t.wind_mps,
                               t.wind_from_deg, None, None)
                 X = trip_features(r, wx, veh)
-            msgs += [str(w.message) for w in caught if issubclass(w.category, DrayWarning)]
+            msgs += [str(w) for w in caught]
             name, gross = r.name, veh.gross_mass_kg
         res = m.predict(X, strict=t.strict).iloc[0]
         if not all(math.isfinite(res[k]) for k in ("per_100km", "energy", "interval_low",
@@ -374,17 +372,17 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
         return {"predictions": [predict_trip(t) for t in req.trips]}
 
     @app.get("/v1/energy", response_class=PlainTextResponse)
-    def energy(truck: Literal["electric", "diesel"] = "electric",
-               port: Literal["savannah", "houston", "seattle_tacoma"] = "savannah",
+    def energy(truck: Truck = Truck.electric,
+               port: Port = Port.savannah,
                distance_km: float = Query(..., ge=5.0, le=400.0),
-               direction: Literal["outbound", "inbound"] = "outbound",
+               direction: Direction = Direction.outbound,
                payload_kg: float | None = Query(None, ge=0.0, le=25_000.0),
-               config: Literal["container", "bobtail", "flatbed"] = "container",
+               config: Config = Config.container,
                battery_kwh: float | None = Query(None, ge=100.0, le=1200.0),
                soc0: float | None = Query(None, ge=0.0, le=1.0),
                temp_c: float | None = Query(None, ge=-50.0, le=60.0),
                month: int | None = Query(None, ge=1, le=12),
-               day_type: Literal["cold", "nominal", "hot"] = "nominal",
+               day_type: DayType = DayType.nominal,
                per_100km: bool = False, model: str | None = None):
         """Energy of a trip of the port (kWh or L; the mean over its typical routes of that
         length, as the lookup workbook) as a bare number."""

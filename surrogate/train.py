@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from dray.physics.vocabulary import Truck
+
 from .features import FEATURES, TARGETS, from_stats
 from .validate import Baselines, evaluate, parity_plots, truck_rows
 
@@ -142,7 +144,7 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     report = {"dataset": str(data), "holdout": str(ho_path) if ho_path else None, "models": []}
     index = {"models": [], "default": {}}
     plots = {}
-    for truck in ("electric", "diesel"):
+    for truck in Truck:
         rows = truck_rows(df, truck)
         if len(rows) < 50:
             log(f"skipping {truck}: only {len(rows)} trips")
