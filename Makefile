@@ -8,7 +8,7 @@ PY      = $(VENV)/bin/python
 DRAY    = $(VENV)/bin/dray
 STAMP   = $(VENV)/.installed
 
-.PHONY: demo test test-fast install lint bench clean
+.PHONY: demo test test-fast install lint bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,10 @@ test-fast: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+
+# the documentation site (mkdocs.yml, docs/) into out/site; warnings are errors
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -d out/site
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

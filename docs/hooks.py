@@ -1,0 +1,818 @@
+"""MkDocs hooks of the dray documentation: the generated pages.
+
+Nothing on these pages is copied by hand; every build writes them again from
+the repository:
+
+* ``parameters/...``: one page per parameter file, globbed from
+  ``physics/data/**/*.toml`` and ``datasets/data/**/*.toml`` (a leaf is
+  ``key = { value = ..., source = "..." }``, the unit is the key's suffix);
+  files of another shape (the designed-experiment specs) are shown as TOML;
+* ``validation/performance.md``: ``dray.physics.performance.performance_table``
+  run for both trucks, beside ``REFERENCE`` and ``REQUIREMENT``;
+* ``validation/cycles.md``: the reference drive cycles of ``tests/data/cycles``
+  simulated with both trucks (and at a 10x finer step);
+* ``validation/surrogate.md``: ``models/report/report.json`` and its parity plots;
+* ``reference/cli.md``: the typer app's commands, usage and options;
+* ``reference/glossary.md``: ``dray.physics.glossary.GLOSSARY`` and the
+  surrogate's feature glossary.
+
+The hook also lays out the setuptools ``package-dir`` mapping of
+``pyproject.toml`` (``physics/`` -> ``dray/physics`` ...) under
+``out/docs-build/src`` so that mkdocstrings reads the code statically under its
+real module names.  Only files inside the repository are read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import logging
+import math
+import os
+import re
+import shutil
+import time
+import tomllib
+import warnings
+from pathlib import Path
+from typing import Any
+
+from mkdocs.structure.files import File, Files
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "out" / "docs-build"
+LOG = logging.getLogger("mkdocs.hooks.dray")
+
+# parameter files: globbed, never listed
+PARAM_GLOBS = ("physics/data/**/*.toml", "datasets/data/**/*.toml")
+# nav titles of the parameter folders (others: the folder name)
+GROUP_TITLES = {
+    "physics/data": "Simulator",
+    "physics/data/trucks": "Trucks",
+    "physics/data/cells": "Battery cells",
+    "datasets/data/ports": "Ports",
+    "datasets/data/specs": "Designed experiments",
+}
+# DRAY_DOCS_NO_RUNS=1: leave the simulator runs out (a quick draft build while writing pages;
+# `make docs` and CI always run them)
+NO_RUNS = os.environ.get("DRAY_DOCS_NO_RUNS", "") not in ("", "0")
+CYCLES = "tests/data/cycles"
+CYCLE_PAYLOAD_KG = 12_000.0
+CYCLE_TEMP_C = 20.0
+REPORT = "models/report"
+GENERATED_NOTE = ("!!! info \"Generated page\"\n    {what} It is written again by every "
+                  "documentation build (`docs/hooks.py`); do not edit it by hand.\n")
+
+
+# --------------------------------------------------------------------------- helpers
+def _md(text: Any) -> str:
+    """Text safe inside a Markdown table cell (no emphasis, links, HTML or math by accident)."""
+    s = str(text).replace("\n", " ")
+    s = s.replace("\\", "\\\\").replace("|", "\\|").replace("*", "\\*").replace("_", "\\_")
+    s = s.replace("[", "\\[").replace("]", "\\]").replace("<", "&lt;").replace(">", "&gt;")
+    return s.replace("$", "&#36;").replace("`", "\\`")
+
+
+def _num(x: Any, digits: int = 6) -> str:
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int):
+        return f"{x:,}" if abs(x) >= 10_000 else str(x)
+    if isinstance(x, float):
+        return "n/a" if math.isnan(x) else f"{x:.{digits}g}"
+    return str(x)
+
+
+def _fixed(x: Any, nd: int = 1) -> str:
+    if x is None:
+        return "-"
+    try:
+        xf = float(x)
+    except (TypeError, ValueError):
+        return _md(x)
+    return "n/a" if math.isnan(xf) else f"{xf:,.{nd}f}"
+
+
+def _table(header: list[str], rows: list[list[str]], align: list[str] | None = None) -> str:
+    align = align or ["---"] * len(header)
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(align) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix()
+
+
+# --------------------------------------------------------------------------- packages for mkdocstrings
+def _package_dirs() -> dict[str, Path]:
+    """Import name -> source folder of every package, from pyproject's setuptools mapping."""
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    mapping = cfg.get("package-dir", {})
+    out = {}
+    for pkg in cfg.get("packages", list(mapping)):
+        if pkg in mapping:
+            out[pkg] = ROOT / mapping[pkg]
+            continue
+        parts = pkg.split(".")
+        for k in range(len(parts) - 1, 0, -1):  # longest mapped parent
+            parent = ".".join(parts[:k])
+            if parent in mapping:
+                out[pkg] = ROOT / mapping[parent] / Path(*parts[k:])
+                break
+        else:
+            out[pkg] = ROOT / Path(*parts)
+    return out
+
+
+def _lay_out_packages() -> Path:
+    src = BUILD / "src"
+    shutil.rmtree(src, ignore_errors=True)
+    for pkg, folder in _package_dirs().items():
+        dest = src / Path(*pkg.split("."))
+        dest.mkdir(parents=True, exist_ok=True)
+        for f in sorted(folder.glob("*.py")):
+            shutil.copy2(f, dest / f.name)
+    return src
+
+
+# --------------------------------------------------------------------------- parameter files
+UNITS = {
+    "kg": "kg", "g": "g", "t": "t", "kw": "kW", "w": "W", "kwh": "kWh", "wh": "Wh", "j": "J",
+    "kj": "kJ", "mj": "MJ", "nm": "N m", "nm2": "(N m)²", "rads": "rad/s", "rads15": "(rad/s)^1.5",
+    "rads3": "(rad/s)³", "rpm": "rpm", "rpm2": "rpm²", "s": "s", "s2": "s²", "min": "min",
+    "m": "m", "km": "km", "m2": "m²", "m3": "m³", "kgm2": "kg m²", "kgm3": "kg/m³",
+    "mps": "m/s", "mps2": "m/s²", "kph": "km/h", "mph": "mph", "deg": "deg", "deg2": "deg²",
+    "rad": "rad", "degc": "°C", "degf": "°F", "k": "K", "v": "V", "a": "A", "ah": "Ah",
+    "ohm": "Ω", "f": "F", "pa": "Pa", "kpa": "kPa", "l": "L", "mol": "mol", "pct": "%",
+    "usd": "USD", "hz": "Hz",
+}
+
+
+def unit_of(key: str) -> str:
+    """The unit named by a key's suffix: ``_kg``, ``_kw_per_kwh``, ``_j_per_k_per_kwh`` ...
+
+    Grammar read from the end: ``[num] (per den)*``; a key without a unit
+    suffix is dimensionless or categorical ("-").
+    """
+    tok = key.lower().split("_")
+    if len(tok) < 2 or tok[-1] not in UNITS:
+        return "-"
+    chain = [tok[-1]]
+    i = len(tok) - 2
+    numerator = True
+    while i >= 1 and tok[i] == "per":
+        if tok[i - 1] in UNITS and i - 1 >= 1:
+            chain.append(tok[i - 1])
+            i -= 2
+        else:  # "gain_per_s": no numerator unit
+            numerator = False
+            break
+    chain.reverse()
+    if len(chain) == 1:
+        return ("1/" + UNITS[chain[0]]) if not numerator else UNITS[chain[0]]
+    if numerator:
+        num, dens = UNITS[chain[0]], [UNITS[c] for c in chain[1:]]
+    else:
+        num, dens = "1", [UNITS[c] for c in chain]
+    if len(dens) == 1:
+        den = f"({dens[0]})" if "/" in dens[0] and not dens[0].startswith("(") else dens[0]
+    else:
+        den = "(" + " ".join(dens) + ")"
+    return f"{num}/{den}"
+
+
+def _is_leaf(v: Any) -> bool:
+    return isinstance(v, dict) and "value" in v
+
+
+def _short(value: Any, limit: int = 6) -> str:
+    if isinstance(value, list):
+        if value and isinstance(value[0], list):
+            shape = f"{len(value)} x {len(value[0])}"
+            return f"table {shape} (see below)"
+        if len(value) <= limit:
+            return "[" + ", ".join(_num(v) for v in value) + "]"
+        head = ", ".join(_num(v) for v in value[:3])
+        tail = ", ".join(_num(v) for v in value[-2:])
+        return f"[{head}, ..., {tail}] ({len(value)} values)"
+    if isinstance(value, str):
+        return _md(value)
+    return _num(value)
+
+
+def _long_array(value: Any, limit: int = 6) -> bool:
+    return isinstance(value, list) and (len(value) > limit or bool(value)
+                                        and isinstance(value[0], list))
+
+
+def _comments(text: str) -> tuple[str, dict[str, str]]:
+    """The file's leading comment and the comment block right above each ``[section]``."""
+    lines = text.splitlines()
+    intro: list[str] = []
+    k = 0
+    while k < len(lines) and lines[k].lstrip().startswith("#"):
+        intro.append(lines[k].lstrip()[1:].strip())
+        k += 1
+    sections: dict[str, str] = {}
+    block: list[str] = []
+    for j, line in enumerate(lines):
+        s = line.strip()
+        if j < k:
+            continue
+        if s.startswith("#"):
+            block.append(s[1:].strip())
+            continue
+        m = re.match(r"^\[\[?([^\]]+)\]\]?\s*(#.*)?$", s)
+        if m and block:
+            sections[m.group(1).strip()] = " ".join(block)
+        block = []
+    return " ".join(intro), sections
+
+
+def _walk_sections(data: dict, prefix: str = "") -> list[tuple[str, dict]]:
+    """(section name, {key: leaf}) in file order; nested tables give dotted names."""
+    out: list[tuple[str, dict]] = []
+    leaves = {k: v for k, v in data.items() if _is_leaf(v)}
+    if leaves:
+        out.append((prefix, leaves))
+    for k, v in data.items():
+        if isinstance(v, dict) and not _is_leaf(v):
+            out += _walk_sections(v, f"{prefix}.{k}" if prefix else k)
+    return out
+
+
+def _conforms(data: dict) -> bool:
+    secs = _walk_sections(data)
+    return bool(secs) and all(all(_is_leaf(v) for v in leaves.values()) for _, leaves in secs)
+
+
+def parameter_files() -> list[Path]:
+    seen: dict[Path, None] = {}
+    for pattern in PARAM_GLOBS:
+        for f in sorted(ROOT.glob(pattern)):
+            seen.setdefault(f, None)
+    return list(seen)
+
+
+def _param_uri(path: Path) -> str:
+    return "parameters/" + _rel(path).removesuffix(".toml").replace("/data/", "/") + ".md"
+
+
+def _group(path: Path) -> str:
+    folder = _rel(path.parent)
+    return GROUP_TITLES.get(folder, path.parent.name.replace("_", " ").capitalize())
+
+
+def _first_sentence(text: str) -> str:
+    m = re.match(r"(.+?[.:])(\s|$)", text)
+    return (m.group(1) if m else text).rstrip(":.")
+
+
+def parameter_page(path: Path) -> tuple[str, int]:
+    text = path.read_text()
+    data = tomllib.loads(text)
+    rel = _rel(path)
+    intro, sec_comments = _comments(text)
+    out = [f"# {path.stem}", "", GENERATED_NOTE.format(what=f"Every table is read from `{rel}`."), ""]
+    if intro:
+        out += [_md(intro), ""]
+    if not _conforms(data):
+        out += ["This file is not a `{value, source}` parameter set; it is shown as it is.", "",
+                "```toml", text.rstrip(), "```", ""]
+        return "\n".join(out) + "\n", 0
+    out += [f"Units are those of the key names (`_kg`, `_kw`, `_degc` ...); the simulator converts "
+            f"to SI where it uses a value. Source file: `{rel}`.", ""]
+    count = 0
+    for name, leaves in _walk_sections(data):
+        title = f"`[{name}]`" if name else "Top level"
+        out += [f"## {title}", ""]
+        if sec_comments.get(name):
+            out += [_md(sec_comments[name]), ""]
+        extra_cols = sorted({c for leaf in leaves.values() for c in leaf}
+                            - {"value", "source", "unit"})
+        rows, arrays = [], []
+        for key, leaf in leaves.items():
+            unit = leaf.get("unit") or unit_of(key)
+            row = [f"`{key}`", _short(leaf["value"]), _md(unit), _md(leaf.get("source", ""))]
+            row += [_md(leaf.get(c, "")) for c in extra_cols]
+            rows.append(row)
+            if _long_array(leaf["value"]):
+                arrays.append((key, leaf["value"]))
+            count += 1
+        out.append(_table(["parameter", "value", "unit", "source"] + extra_cols, rows))
+        if arrays:
+            out.append('??? note "Full arrays"\n')
+            for key, value in arrays:
+                if value and isinstance(value[0], list):
+                    body = "<br>".join("[" + ", ".join(_num(v) for v in r) + "]" for r in value)
+                else:
+                    body = ", ".join(_num(v) for v in value)
+                out.append(f"    `{key}`: {body}\n")
+        out.append("")
+    return "\n".join(out) + "\n", count
+
+
+def unit_tokens(key: str) -> list[str]:
+    """The unit words at the end of a key (``heat_kw_per_kwh`` -> ``["kw", "kwh"]``)."""
+    tok = key.lower().split("_")
+    if len(tok) < 2 or tok[-1] not in UNITS:
+        return []
+    used = [tok[-1]]
+    i = len(tok) - 2
+    while i >= 2 and tok[i] == "per" and tok[i - 1] in UNITS:
+        used.append(tok[i - 1])
+        i -= 2
+    return used
+
+
+def parameters_index(pages: list[tuple[Path, str, int]]) -> str:
+    out = ["# Parameters", "",
+           GENERATED_NOTE.format(what="The list below is globbed from the repository's parameter "
+                                      "files."), "",
+           "Every number the simulator and the route and weather generators use lives in a "
+           "parameter file, never as a literal in the model code. A parameter file is TOML "
+           "whose every leaf is an inline table `key = { value = ..., source = \"...\" }`: "
+           "the loader refuses a value without a source, unknown keys (with a \"did you mean\" "
+           "hint) and missing keys. Units are part of the key name; `value` is in that unit.",
+           "", "Where a source names *physics.md section N*, it is section N of the "
+           "[model equations](../model/equations.md) (the design specification's numbering).",
+           ""]
+    order = list(GROUP_TITLES.values())
+    pages = sorted(pages, key=lambda p: (order.index(_group(p[0])) if _group(p[0]) in order
+                                         else len(order), _group(p[0]), p[0].name))
+    rows = []
+    for path, uri, n in pages:
+        intro, _ = _comments(path.read_text())
+        link = f"[{path.stem}]({Path(uri).relative_to('parameters').as_posix()})"
+        rows.append([link, _group(path), f"`{_rel(path)}`", str(n) if n else "spec",
+                     _md(_first_sentence(intro)) if intro else ""])
+    out.append(_table(["file", "group", "path", "parameters", "what it is"], rows))
+    used: set[str] = set()
+    for path, _, n in pages:
+        if n:
+            for _, leaves in _walk_sections(tomllib.loads(path.read_text())):
+                for key in leaves:
+                    used.update(unit_tokens(key))
+    out += ["", "## Unit suffixes", "",
+            "A key's unit is read from its end: `_kw` is kW, `_kw_per_kwh` kW/kWh, "
+            "`_j_per_k_per_kwh` J/(K kWh), `_per_s` 1/s. No suffix: dimensionless or a label.", ""]
+    out.append(_table(["suffix", "unit"], [[f"`_{u}`", _md(UNITS[u])] for u in sorted(used)]))
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- validation: performance
+@functools.cache
+def _performance() -> dict[str, dict[str, float]]:
+    from dray.physics import performance
+
+    t0 = time.perf_counter()
+    out = {truck: performance.performance_table(truck) for truck in ("diesel", "electric")}
+    LOG.info("dray docs: performance table computed in %.1f s", time.perf_counter() - t0)
+    return out
+
+
+def performance_page() -> str:
+    from dray.physics import performance as perf
+
+    sim = _performance()
+    ref, req = perf.REFERENCE, perf.REQUIREMENT
+    labels = getattr(perf, "LABELS", {})
+    keys = list(labels) or list(ref["electric"])
+    rows = []
+    for k in keys:
+        rows.append([_md(labels.get(k, k)), _md(req.get(k, "-")),
+                     _fixed(ref["diesel"].get(k)), _fixed(sim["diesel"].get(k)),
+                     _fixed(ref["electric"].get(k)), _fixed(sim["electric"].get(k))])
+    mass = getattr(perf, "MASS_KG", None)
+    temp = getattr(perf, "TEMP_C", None)
+    cond = (f"at a vehicle mass of {mass / 1000:.1f} t and {temp:g} °C" if mass and temp is not None
+            else "at the conditions of `dray.physics.performance`")
+    return "\n".join([
+        "# Performance table", "",
+        GENERATED_NOTE.format(what="The *dray* columns are computed by the simulator "
+                                   "(`dray.physics.performance.performance_table`) during the "
+                                   "build."), "",
+        f"Acceleration, gradeability and startability of both trucks {cond}, container "
+        "configuration, still air; the electric truck's acceleration and gradeability use the "
+        "motors' continuous torque limit (section 8 of the [equations](../model/equations.md)). "
+        "*Requirement* is the drayage requirement, *study* the figures of the published "
+        "reference models the simulator is calibrated against, *dray* this simulator. "
+        "`dray performance` prints the same table.", "",
+        _table(["figure", "requirement", "diesel: study", "diesel: dray", "electric: study",
+                "electric: dray"], rows, ["---", "---:", "---:", "---:", "---:", "---:"]),
+        "", "* **max speed**: full pedal on a long flat road, the highest speed reached;",
+        "* **acceleration**: times between 0, 48, 80 and 96 km/h in the same run;",
+        "* **gradeability**: the highest speed held on a constant grade (full pedal until the "
+        "speed settles);",
+        "* **startability**: the steepest grade on which the truck starts from rest and "
+        "sustains at least 8 km/h (bisection on the grade, 0.25 % resolution).", ""])
+
+
+# --------------------------------------------------------------------------- validation: cycles
+@functools.cache
+def _cycle_runs() -> list[dict]:
+    import numpy as np
+
+    from dray.physics import Settings, Weather, make_vehicle, read_cycle, simulate
+
+    t0 = time.perf_counter()
+    runs = []
+    for path in sorted((ROOT / CYCLES).glob("*.csv")):
+        cyc = read_cycle(path)
+        info = {"file": path.name, "name": path.stem, "duration_s": float(cyc.time_s[-1]),
+                "distance_km": cyc.distance_m / 1000.0,
+                "top_kph": float(np.max(cyc.speed_mps)) * 3.6,
+                "grade_min": float(np.min(cyc.grade)), "grade_max": float(np.max(cyc.grade)),
+                "results": {}}
+        for truck in ("electric", "diesel"):
+            veh = make_vehicle(truck, payload_kg=CYCLE_PAYLOAD_KG)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                res = simulate(veh, cyc, Weather(temp_c=CYCLE_TEMP_C))
+                fine = simulate(veh, cyc, Weather(temp_c=CYCLE_TEMP_C), Settings(dt_s=0.1))
+            energy = "battery_net_kwh" if truck == "electric" else "fuel_l"
+            e1, e2 = getattr(res, energy), getattr(fine, energy)
+            info["results"][truck] = {
+                "res": res, "gross_mass_kg": veh.gross_mass_kg,
+                "step_change_pct": (e1 / e2 - 1.0) * 100.0 if e2 else float("nan"),
+                "closure": getattr(res, "closure_error", float("nan")),
+                "warnings": sorted({str(w.message) for w in caught}),
+            }
+        runs.append(info)
+    LOG.info("dray docs: %d reference cycles simulated in %.1f s", len(runs),
+             time.perf_counter() - t0)
+    return runs
+
+
+def _grade_range(lo: float, hi: float) -> str:
+    if abs(hi - lo) < 1e-9:
+        return "0" if abs(lo) < 1e-9 else f"{lo * 100:+.1f}"
+    return f"{lo * 100:+.1f} .. {hi * 100:+.1f}"
+
+
+def cycles_page() -> str:
+    runs = _cycle_runs()
+    readme = ROOT / CYCLES / "README.md"
+    out = ["# Reference drive cycles", "",
+           GENERATED_NOTE.format(what=f"Every number is simulated from the cycle files in "
+                                      f"`{CYCLES}/` during the build."), ""]
+    if readme.exists():
+        body = readme.read_text().split("\n", 1)[1] if readme.read_text().startswith("#") else \
+            readme.read_text()
+        body = re.sub(r"^#", "##", body.strip(), flags=re.M)
+        out += ["## The cycles", "", f"From `{CYCLES}/README.md`:", "", body, ""]
+    rows = [[f"`{r['file']}`", _fixed(r["duration_s"], 0), _fixed(r["distance_km"], 2),
+             _fixed(r["top_kph"]), _grade_range(r["grade_min"], r["grade_max"])]
+            for r in runs]
+    out += ["Measured from the files:", "",
+            _table(["cycle", "duration [s]", "distance [km]", "top speed [km/h]", "grade [%]"],
+                   rows, ["---", "---:", "---:", "---:", "---:"]), ""]
+    any_res = next(iter(runs[0]["results"].values()), None) if runs else None
+    gm = {t: _fixed(runs[0]["results"][t]["gross_mass_kg"], 0) for t in ("electric", "diesel")} \
+        if any_res else {}
+    out += ["## Results", "",
+            f"Both reference trucks in the container configuration with "
+            f"{CYCLE_PAYLOAD_KG:,.0f} kg payload (gross mass: electric {gm.get('electric', '?')} "
+            f"kg with the default pack, diesel {gm.get('diesel', '?')} kg), {CYCLE_TEMP_C:g} °C, "
+            "still air, the trace speed as the driver's target, the default 1 s step. "
+            "*Trace miss* is the share of time the truck was at full pedal and more than "
+            "0.5 m/s below the trace (the 6 % grade test asks for more than either truck can "
+            "give, by design). *Step* is the change of trip energy against a 10x finer step "
+            "(0.1 s); *closure* the relative gap of the energy bookkeeping.", ""]
+    erows = []
+    for r in runs:
+        e = r["results"]["electric"]
+        res = e["res"]
+        erows.append([f"`{r['name']}`", _fixed(res.distance_km, 2), _fixed(res.mean_speed_kph),
+                      _fixed(res.kwh_per_100km), _fixed(res.battery_net_kwh, 2),
+                      _fixed(res.regen_kwh, 2), _fixed(res.aux_kwh, 2), _fixed(res.final_soc, 3),
+                      _fixed(res.trace_miss_share * 100, 1), f"{e['step_change_pct']:+.2f}",
+                      f"{e['closure']:.1e}"])
+    out += ["### Battery-electric truck", "",
+            _table(["cycle", "distance [km]", "mean speed [km/h]", "kWh/100 km", "net battery "
+                    "[kWh]", "regen [kWh]", "aux [kWh]", "final SoC", "trace miss [%]",
+                    "step [%]", "closure"], erows, ["---"] + ["---:"] * 10), ""]
+    drows = []
+    for r in runs:
+        d = r["results"]["diesel"]
+        res = d["res"]
+        drows.append([f"`{r['name']}`", _fixed(res.distance_km, 2), _fixed(res.mean_speed_kph),
+                      _fixed(res.l_per_100km), _fixed(res.fuel_l, 2), _fixed(res.fuel_kwh, 1),
+                      _fixed(res.aux_kwh, 2), _fixed(res.trace_miss_share * 100, 1),
+                      f"{d['step_change_pct']:+.2f}", f"{d['closure']:.1e}"])
+    out += ["### Diesel truck", "",
+            _table(["cycle", "distance [km]", "mean speed [km/h]", "L/100 km", "fuel [L]",
+                    "fuel energy [kWh]", "aux [kWh]", "trace miss [%]", "step [%]", "closure"],
+                   drows, ["---"] + ["---:"] * 9), ""]
+    notes = [(r["name"], t, w) for r in runs for t, x in r["results"].items() for w in x["warnings"]]
+    if notes:
+        out += ["### Warnings of these runs", ""]
+        out += [f"* `{n}`, {t}: {_md(w)}" for n, t, w in notes]
+        out.append("")
+    out += ["The plausibility band of published heavy electric trucks is roughly "
+            "120-180 kWh/100 km on typical duty cycles (higher for heavy, cold, hilly or "
+            "stop-and-go cases).", ""]
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- validation: surrogate
+METRIC_COLS = [("n", "n", 0), ("mape", "MAPE %", 2), ("p95_ape", "P95 APE %", 2),
+               ("rmse", "RMSE", 2), ("r2", "R²", 4), ("bias", "bias %", 2)]
+
+
+def _metric_row(split: str, label: str, e: dict) -> list[str]:
+    row = [split, label]
+    for key, _, nd in METRIC_COLS:
+        v = e.get(key)
+        if v is None:
+            row.append("-")
+        elif key == "bias":
+            row.append(f"{float(v):+.{nd}f}")
+        elif key == "n":
+            row.append(str(int(v)))
+        else:
+            row.append(f"{float(v):.{nd}f}")
+    return row
+
+
+def surrogate_page(images: list[str]) -> str:
+    rep_path = ROOT / REPORT / "report.json"
+    rep = json.loads(rep_path.read_text())
+    out = ["# Surrogate accuracy", "",
+           GENERATED_NOTE.format(what=f"Everything here is read from the shipped models' "
+                                      f"validation report `{REPORT}/report.json` and its plots."),
+           ""]
+    default = {}
+    mj = ROOT / "models" / "models.json"
+    if mj.exists():
+        default = json.loads(mj.read_text()).get("default", {})
+    out += ["The models shipped in `models/` are validated on simulations they never saw: "
+            "*route_split* are test trips on routes that never appear in training, *holdout* "
+            "a separately generated design (another seed). Each model is compared with two "
+            "baselines: *constant* (one kWh/km or L/km, the lumped figure of TCO studies) and "
+            "*link_level* (a speed/grade/distance regression of the kind route-energy tools "
+            "use). Errors are of the trip energy (kWh for the electric truck, litres for the "
+            "diesel); MAPE and P95 are absolute percentage errors, bias the mean signed "
+            "percentage error.", ""]
+    for key, label in (("dataset", "training data"), ("holdout", "hold-out data")):
+        if rep.get(key):
+            out.append(f"* {label}: `{Path(str(rep[key])).name}` (a designed experiment)")
+    if default:
+        out.append("* default models of `dray predict`: "
+                   + ", ".join(f"{t}: `{m}`" for t, m in default.items()))
+    out.append("")
+    summary = []
+    for m in rep.get("models", []):
+        for split, ev in m.get("metrics", {}).items():
+            summary.append([f"`{m['model']}`", split, _fixed(ev.get("mape"), 2),
+                            _fixed(ev.get("p95_ape"), 2),
+                            f"{float(ev.get('bias', float('nan'))):+.2f}"])
+    out += ["## Summary", "", _table(["model", "data", "MAPE %", "P95 APE %", "bias %"], summary,
+                                     ["---", "---", "---:", "---:", "---:"]), ""]
+    for m in rep.get("models", []):
+        name = m["model"]
+        out += [f"## {name}", "",
+                f"{m.get('family', '?')} model of the {m.get('truck', '?')} truck; trip target "
+                f"`{m.get('target', '?')}` [{m.get('unit', '?')}].", ""]
+        rows = []
+        for split, ev in m.get("metrics", {}).items():
+            rows.append(_metric_row(split, f"**{m.get('family', 'model')}**", ev))
+            for bname, be in ev.get("baselines", {}).items():
+                rows.append(_metric_row(split, bname, be))
+        out.append(_table(["data", "model / baseline"] + [c[1] for c in METRIC_COLS], rows,
+                          ["---", "---"] + ["---:"] * len(METRIC_COLS)))
+        for split, ev in m.get("metrics", {}).items():
+            groups = ev.get("by", {})
+            if not groups:
+                continue
+            out += ["", f'??? note "{name}, {split}: by {", ".join(groups)}"', ""]
+            for group, levels in groups.items():
+                grow = [[f"`{lvl}`"] + _metric_row(split, "", e)[2:] for lvl, e in levels.items()]
+                table = _table([group] + [c[1] for c in METRIC_COLS], grow,
+                               ["---"] + ["---:"] * len(METRIC_COLS))
+                out += ["    " + ln for ln in table.splitlines()] + [""]
+        iv = m.get("interval")
+        if iv:
+            out += ["", f"{float(iv['level']) * 100:.0f} % prediction interval: prediction x "
+                        f"[{1 + float(iv['rel_low']):.3f}, {1 + float(iv['rel_high']):.3f}] "
+                        f"({_md(iv.get('method', ''))}).", ""]
+        img = f"{name}_parity.png"
+        if img in images:
+            out += [f"![Parity plot of {name}](img/{img})", ""]
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- reference: CLI
+def _clean_help(text: str | None) -> str:
+    if not text:
+        return ""
+    lines = [ln for ln in text.strip().splitlines() if ln.strip() != "\b"]
+    return _md_text("\n".join(lines))
+
+
+def _md_text(text: str) -> str:
+    """Free help text as Markdown paragraphs (no accidental HTML or math)."""
+    return text.replace("<", "&lt;").replace(">", "&gt;").replace("$", "&#36;")
+
+
+def _cli_sections(cmd: Any, ctx: Any, level: int) -> list[str]:
+    out = []
+    path = ctx.command_path
+    out += [f"{'#' * level} `{path}`", ""]
+    help_text = _clean_help(getattr(cmd, "help", None))
+    if help_text:
+        out += [help_text, ""]
+    try:
+        usage = cmd.get_usage(ctx).strip()
+        usage = re.sub(r"^Usage:\s*", "", usage)
+    except Exception:  # noqa: BLE001 - a changed click/typer API must not break the docs
+        usage = path + " [OPTIONS]"
+    out += ["```text", usage, "```", ""]
+    rows = []
+    for p in cmd.get_params(ctx):
+        if getattr(p, "hidden", False) or getattr(p, "name", "") == "help":
+            continue
+        try:
+            rec = p.get_help_record(ctx)
+        except Exception:  # noqa: BLE001
+            rec = None
+        if rec is None:
+            rec = (", ".join(getattr(p, "opts", [p.name])), getattr(p, "help", "") or "")
+        decl, text = rec
+        kind = "argument" if getattr(p, "param_type_name", "") == "argument" else "option"
+        rows.append([f"`{decl}`", kind, _md(text or "")])
+    if rows:
+        out += [_table(["option", "kind", "meaning"], rows), ""]
+    if hasattr(cmd, "list_commands"):
+        for name in cmd.list_commands(ctx):
+            sub = cmd.get_command(ctx, name)
+            if sub is None or getattr(sub, "hidden", False):
+                continue
+            sctx = sub.make_context(name, [], parent=ctx, resilient_parsing=True)
+            out += _cli_sections(sub, sctx, min(level + 1, 4))
+    return out
+
+
+def cli_page() -> str:
+    import typer.main
+
+    from dray.cli.main import app
+
+    cmd = typer.main.get_command(app)
+    ctx = cmd.make_context("dray", [], resilient_parsing=True)
+    out = ["# Command line", "",
+           GENERATED_NOTE.format(what="It is generated from the `dray` command's own "
+                                      "definition (`dray.cli.main.app`)."), "",
+           "`dray COMMAND --help` prints the same text. `python -m dray` is the same command. "
+           "Bad input gives one line `dray: error: ...` naming the value and the valid range, "
+           "exit code 2 for usage errors and 1 otherwise; input warnings print as "
+           "`dray: warning: ...`.", ""]
+    out += _cli_sections(cmd, ctx, 2)
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- reference: glossary
+def _fields(obj: Any) -> list[tuple[str, Any]]:
+    if dataclasses.is_dataclass(obj):
+        return [(f.name, getattr(obj, f.name)) for f in dataclasses.fields(obj)]
+    if hasattr(obj, "_asdict"):
+        return list(obj._asdict().items())
+    return [(k, v) for k, v in vars(obj).items() if not k.startswith("_")]
+
+
+def _attr_table(items: list[Any], first: str = "name", extra: dict | None = None) -> str:
+    cols: list[str] = []
+    for it in items:
+        for k, _ in _fields(it):
+            if k not in cols:
+                cols.append(k)
+    if first in cols:
+        cols.remove(first)
+        cols.insert(0, first)
+    extra = extra or {}
+    header = cols + list(extra)
+    rows = []
+    for it in items:
+        d = dict(_fields(it))
+        row = []
+        for c in cols:
+            v = d.get(c, "")
+            if c == first:
+                row.append(f"`{v}`")
+            elif isinstance(v, bool):
+                row.append("yes" if v else "")
+            elif isinstance(v, float):
+                row.append(_num(v))
+            elif isinstance(v, list | tuple | set | frozenset):
+                row.append(_md(", ".join(str(x) for x in v)))
+            else:
+                row.append(_md("" if v is None else v))
+        row += [fn(it) for fn in extra.values()]
+        rows.append(row)
+    return _table(header, rows)
+
+
+def glossary_page() -> str:
+    from dray.physics.glossary import GLOSSARY
+
+    variables = list(GLOSSARY.values()) if isinstance(GLOSSARY, dict) else list(GLOSSARY)
+    out = ["# Variables glossary", "",
+           GENERATED_NOTE.format(what="The tables are generated from `dray.physics.glossary."
+                                      "GLOSSARY` and `dray.surrogate.features.FEATURES`."), "",
+           "One glossary is shared by the simulator's trip summaries and per-step traces, the "
+           "datasets and the surrogate features. Names carry their unit where it would "
+           "otherwise be ambiguous; unit `1` is a dimensionless fraction, `-` a label or flag.",
+           "", "## Simulator variables", "",
+           "Trip summary fields (`TripResult`, `dray simulate --json`), per-step trace channels "
+           "(`Settings(record=True)`, `dray simulate --trace`) and scenario inputs.", "",
+           _attr_table(variables), ""]
+    by_record: dict[str, list[str]] = {}
+    for v in variables:
+        recs = getattr(v, "records", None)
+        if isinstance(recs, str):
+            recs = (recs,)
+        for r in recs or ():
+            if r:
+                by_record.setdefault(str(r), []).append(f"`{v.name}`")
+    if by_record:
+        out += ["### By record", "",
+                "The records of the compiled simulator (each component's parameters and state, "
+                "the energy ledger) and the variables they hold.", "",
+                _table(["record", "variables"],
+                       [[f"`{r}`", ", ".join(names)] for r, names in by_record.items()]), ""]
+    try:
+        from dray.surrogate.features import FEATURES
+    except Exception as exc:  # noqa: BLE001 - the physics glossary stands on its own
+        LOG.warning("dray docs: surrogate feature glossary unavailable: %s", exc)
+        return "\n".join(out) + "\n"
+    trucks_of: dict[str, list[str]] = {}
+    feats: dict[str, Any] = {}
+    for truck, flist in FEATURES.items():
+        for f in flist:
+            feats.setdefault(f.name, f)
+            trucks_of.setdefault(f.name, []).append(truck)
+    out += ["## Surrogate features", "",
+            "The summary features of a trip that the surrogate models read, computed by one "
+            "function for training and prediction (`dray.surrogate.features.trip_features`). "
+            "`low`/`high` are the physically valid range; each model's card records its own "
+            "training range, and inputs outside it are flagged.", "",
+            _attr_table(list(feats.values()),
+                        extra={"trucks": lambda f: ", ".join(trucks_of[f.name])}), ""]
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- mkdocs events
+def on_config(config, **kwargs):
+    """Lay out the packages for mkdocstrings; expand the Parameters entry of the nav."""
+    _lay_out_packages()
+    groups: dict[str, list[dict]] = {}
+    for path in parameter_files():
+        groups.setdefault(_group(path), []).append({path.stem: _param_uri(path)})
+    order = list(GROUP_TITLES.values())
+    ranked = sorted(groups, key=lambda g: (order.index(g) if g in order else len(order), g))
+    section = [{"Overview": "parameters/index.md"}] + [{g: groups[g]} for g in ranked]
+    nav = config.get("nav") or []
+    for i, entry in enumerate(nav):
+        if isinstance(entry, dict) and entry.get("Parameters") == "parameters/index.md":
+            nav[i] = {"Parameters": section}
+    return config
+
+
+def _add(files: Files, config, uri: str, content: str | None = None,
+         abs_src_path: str | None = None) -> None:
+    old = files.get_file_from_path(uri)
+    if old is not None:
+        files.remove(old)
+    files.append(File.generated(config, uri, content=content, abs_src_path=abs_src_path))
+
+
+def on_files(files: Files, config, **kwargs) -> Files:
+    t0 = time.perf_counter()
+    pages = []
+    for path in parameter_files():
+        text, n = parameter_page(path)
+        uri = _param_uri(path)
+        _add(files, config, uri, text)
+        pages.append((path, uri, n))
+    _add(files, config, "parameters/index.md", parameters_index(pages))
+
+    images = []
+    for png in sorted((ROOT / REPORT).glob("*.png")):
+        _add(files, config, f"validation/img/{png.name}", abs_src_path=str(png))
+        images.append(png.name)
+    _add(files, config, "validation/surrogate.md", surrogate_page(images))
+    if NO_RUNS:
+        LOG.info("dray docs: DRAY_DOCS_NO_RUNS is set: simulator runs left out of this build")
+        for uri, title in (("validation/performance.md", "Performance table"),
+                           ("validation/cycles.md", "Reference drive cycles")):
+            _add(files, config, uri, f"# {title}\n\nNot computed in this draft build "
+                                     f"(`DRAY_DOCS_NO_RUNS` was set); `make docs` computes it.\n")
+    else:
+        _add(files, config, "validation/performance.md", performance_page())
+        _add(files, config, "validation/cycles.md", cycles_page())
+    _add(files, config, "reference/cli.md", cli_page())
+    _add(files, config, "reference/glossary.md", glossary_page())
+    LOG.info("dray docs: generated pages in %.1f s", time.perf_counter() - t0)
+    return files
