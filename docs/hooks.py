@@ -137,6 +137,12 @@ def _lay_out_packages() -> Path:
     return src
 
 
+# At import, i.e. while mkdocs reads its configuration: mkdocstrings drops search paths
+# that do not exist when it sets up its handler, so the layout must be there before any
+# plugin's on_config runs (a fresh clone has no out/ yet).
+_lay_out_packages()
+
+
 # --------------------------------------------------------------------------- parameter files
 UNITS = {
     "kg": "kg", "g": "g", "t": "t", "kw": "kW", "w": "W", "kwh": "kWh", "wh": "Wh", "j": "J",
@@ -765,8 +771,7 @@ def glossary_page() -> str:
 
 # --------------------------------------------------------------------------- mkdocs events
 def on_config(config, **kwargs):
-    """Lay out the packages for mkdocstrings; expand the Parameters entry of the nav."""
-    _lay_out_packages()
+    """Expand the Parameters entry of the nav into one page per parameter file."""
     groups: dict[str, list[dict]] = {}
     for path in parameter_files():
         groups.setdefault(_group(path), []).append({path.stem: _param_uri(path)})
