@@ -84,15 +84,14 @@ def main() -> None:
     print(f"batch of {len(scen)} mixed trips ({truck_s / 3600:.0f} truck-hours simulated), "
           f"1 thread: best {best:.2f} s wall -> {truck_s / best:,.0f} truck-seconds per wall-second")
     kernel_share = _kernel_share(scen)
-    print(f"  of which the compiled kernel: {kernel_share:.0%} (rest: packing inputs in Python)")
+    print(f"  of which the compiled step loops: {kernel_share:.0%} (rest: packing inputs in Python)")
 
 
 def _kernel_share(scen) -> float:
-    from dray.physics import Settings, simulate_batch
-    from dray.physics import kernel as K
+    from dray.physics import Settings, loop_diesel, loop_electric, simulate_batch
 
     spent = [0.0]
-    orig_e, orig_d = K.run_electric, K.run_diesel
+    orig_e, orig_d = loop_electric.run, loop_diesel.run
 
     def wrap(fn):
         def inner(*a):
@@ -101,13 +100,13 @@ def _kernel_share(scen) -> float:
             spent[0] += time.perf_counter() - t0
         return inner
 
-    K.run_electric, K.run_diesel = wrap(orig_e), wrap(orig_d)
+    loop_electric.run, loop_diesel.run = wrap(orig_e), wrap(orig_d)
     try:
         t0 = time.perf_counter()
         simulate_batch(scen, Settings())
         total = time.perf_counter() - t0
     finally:
-        K.run_electric, K.run_diesel = orig_e, orig_d
+        loop_electric.run, loop_diesel.run = orig_e, orig_d
     return spent[0] / total
 
 

@@ -23,6 +23,7 @@ from .errors import (
     RouteError,
     ScenarioError,
 )
+from .geojson import parse_geojson, read_geojson
 from .params import load_cell, load_driver, load_road_load, load_truck
 from .route import (
     DriveCycle,
@@ -30,9 +31,7 @@ from .route import (
     build_route,
     flat_route,
     make_cycle,
-    parse_geojson,
     read_cycle,
-    read_geojson,
 )
 from .simulate import (
     CONFIGS,

@@ -50,3 +50,13 @@ numba.config.CACHE_DIR = _cache_dir()
 
 def jit(fn):
     return _njit(cache=True, nogil=True)(fn)
+
+
+def jit_inline(fn):
+    """``jit`` inlined into its callers at numba's IR level.
+
+    For functions that take tuples of arrays (a component's tables, the route
+    grid): a call boundary would count references to every array of the tuple
+    on each call, which costs more than the function's own work in the step loop.
+    """
+    return _njit(cache=True, nogil=True, inline="always")(fn)

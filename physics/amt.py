@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .engine import RPM, full_load_torque
 from .errors import ParameterError
 from .sourced import Array, same_len
@@ -38,7 +38,7 @@ from .sourced import Array, same_len
 GearTables = namedtuple("GearTables", "ratios efficiencies upshift_full_rads")
 
 
-@jit
+@jit_inline
 def gear_force(p, tab, etab, g, omega_wheel, idle, t_aux, r_w):
     """Full-load wheel force [N] in gear ``g`` at wheel speed ``omega_wheel`` [rad/s].
 
@@ -56,7 +56,7 @@ def gear_force(p, tab, etab, g, omega_wheel, idle, t_aux, r_w):
     return t * tab.ratios[g] * p.final_drive_ratio * tab.efficiencies[g] * p.final_drive_efficiency / r_w
 
 
-@jit
+@jit_inline
 def select_gear(p, tab, ep, etab, st, omega_wheel, force_req, t_aux, f_res, m_eq, r_w):
     """The shift schedule (module docstring): the new gear index (0-based)."""
     ratios, fd = tab.ratios, p.final_drive_ratio
@@ -96,7 +96,7 @@ def select_gear(p, tab, ep, etab, st, omega_wheel, force_req, t_aux, f_res, m_eq
     return gear
 
 
-@jit
+@jit_inline
 def launch_gear(p, tab, ep, etab, f_res, m_eq, t_aux, r_w):
     """Start gear (0-based): the highest of the first ``launch_gears`` giving ``launch_accel_mps2``."""
     t_cl = full_load_torque(etab, ep.launch_speed_rads) - t_aux
@@ -111,7 +111,7 @@ def launch_gear(p, tab, ep, etab, f_res, m_eq, t_aux, r_w):
     return g_best
 
 
-@jit
+@jit_inline
 def start(p, tab, st, v, r_w):
     """Departure: a trip that starts at speed starts in an economy gear for that speed."""
     gear = 0
@@ -126,7 +126,7 @@ def start(p, tab, st, v, r_w):
     st.accel_filtered_mps2 = 0.0
 
 
-@jit
+@jit_inline
 def shift(p, tab, ep, st, led, t, v, r_w, demand):
     """Gear choice of this step.  ``ep`` engine parameters, ``tab`` the gear and engine
     tables; ``demand`` = (F_req, F_res, M_eq, T_aux): force asked for, road load [N],

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .errors import ParameterError
 from .interp import interp1
 from .sourced import Array, increasing, same_len
@@ -68,7 +68,7 @@ def arrhenius(t_k, ea, t_ref_k):
     return math.exp(ea / R_GAS * (1.0 / t_k - 1.0 / t_ref_k))
 
 
-@jit
+@jit_inline
 def cell_parameters(p, tab, soc, t_k):
     """V_oc [V], R0, R1 [ohm], C1 [F] of one cell at ``soc`` [1] and temperature ``t_k`` [K]."""
     voc = interp1(soc, tab.ocv_soc, tab.ocv_v)
@@ -179,7 +179,7 @@ def start(p, st):
     st.depleted = False
 
 
-@jit
+@jit_inline
 def limits(p, tab, st):
     """This step's cell parameters and the pack's discharge/charge power limits [W]."""
     voc, r0, r1, c1 = cell_parameters(p, tab, st.soc, st.cell_temp_k)

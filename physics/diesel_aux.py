@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .auxiliaries import duty_for_average, duty_on
 from .interp import interp1
 from .sourced import Array, increasing, same_len
@@ -38,7 +38,7 @@ DieselAuxTables = namedtuple("DieselAuxTables", "speed_rpm fan_kw hvac_kw air_br
                                                 "air_brake_duty")
 
 
-@jit
+@jit_inline
 def power(p, tab, t, w_eng, t_amb):
     """Auxiliary shaft power [W] at time ``t`` [s], engine speed ``w_eng`` [rad/s] and
     ambient ``t_amb`` [K]: (total, HVAC, air brake)."""
@@ -61,7 +61,7 @@ def power(p, tab, t, w_eng, t_amb):
     return fan + hv + ab + ps + cont, hv, ab
 
 
-@jit
+@jit_inline
 def step(p, tab, st, t, w_eng, t_amb):
     """This step's auxiliary powers at the engine's mid-step speed (into ``diesel_aux.state``)."""
     st.aux_power_w, st.hvac_power_w, st.air_brake_power_w = power(p, tab, t, w_eng, t_amb)

@@ -29,11 +29,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .interp import grid_index, lerp
 
 
-@jit
+@jit_inline
 def route_target(p, st, s, v, ds, n, env, stop_s, k_stop, n_stop):
     """Target speed, desired acceleration and speed error on a route (into ``driver.state``).
 
@@ -78,7 +78,7 @@ def route_target(p, st, s, v, ds, n, env, stop_s, k_stop, n_stop):
     st.speed_error_mps = e
 
 
-@jit
+@jit_inline
 def trace_target(st, t, dt, v, trace_v, n_tr, tr_dt):
     """Drive cycle: reach the trace speed of the next sample time ``t + dt`` within the step."""
     tt = (t + dt) / tr_dt
@@ -92,7 +92,7 @@ def trace_target(st, t, dt, v, trace_v, n_tr, tr_dt):
     st.speed_error_mps = 0.0
 
 
-@jit
+@jit_inline
 def decide(p, st, mp, ms, env, stop_s, trace_v):
     """This step's target speed and desired acceleration.
 

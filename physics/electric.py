@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .errors import ParameterError
 from .interp import interp2_regular
 from .sourced import Array, same_len
@@ -135,16 +135,6 @@ def efficiency_map(motor: Motor, omega, torque):
 
 @jit
 def torque_limit(omega, t_max, p_max, omega_max):
-    """Torque envelope [N m]: constant torque up to base speed, then constant power; 0 past max speed."""
-    if omega >= omega_max:
-        return 0.0
-    if omega * t_max > p_max:
-        return p_max / omega
-    return t_max
-
-
-@jit
-def torque_limit(omega, t_max, p_max, omega_max):
     """Torque envelope [N m] at motor speed ``omega`` [rad/s]: ``t_max`` [N m] up to base
     speed, then ``p_max`` [W] / omega; 0 past ``omega_max`` [rad/s]."""
     if omega >= omega_max:
@@ -154,7 +144,7 @@ def torque_limit(omega, t_max, p_max, omega_max):
     return t_max
 
 
-@jit
+@jit_inline
 def motor_loss(p, tab, omega, torque):
     """Motor + inverter loss [W] of one motor at ``omega`` [rad/s], ``torque`` [N m] (map)."""
     return interp2_regular(omega, torque, p.loss_speed0_rads, p.loss_dspeed_rads,
@@ -162,19 +152,19 @@ def motor_loss(p, tab, omega, torque):
                            tab.loss_w.shape[1], tab.loss_w)
 
 
-@jit
+@jit_inline
 def total_ratio(p, tab, g):
     """Motor-to-wheel reduction in gear ``g`` (0-based): gearbox x final drive x wheel end."""
     return tab.ratios[g] * (p.final_drive_ratio * p.wheel_end_ratio)
 
 
-@jit
+@jit_inline
 def driveline_efficiency(p, tab, g):
     """Gearbox x final drive x wheel-end efficiency in gear ``g``."""
     return tab.efficiencies[g] * (p.final_drive_efficiency * p.wheel_end_efficiency)
 
 
-@jit
+@jit_inline
 def start(p, tab, st, v, r_w):
     """Gear at departure: a trip that starts at speed starts in a gear that can run it."""
     gear = 0
@@ -186,7 +176,7 @@ def start(p, tab, st, v, r_w):
     st.last_shift_s = -1e9
 
 
-@jit
+@jit_inline
 def select_gear(p, tab, gear, omega_wheel, force_req, p_elec_max, r_w):
     """Loss-minimising gear (0-based) within motor and battery limits.
 
@@ -243,7 +233,7 @@ def select_gear(p, tab, gear, omega_wheel, force_req, p_elec_max, r_w):
     return best
 
 
-@jit
+@jit_inline
 def shift(p, tab, st, led, t, v, f_req, p_elec_max, r_w):
     """Gear choice of this step (after ``shift_hold_s`` in gear); True when the gear changed."""
     if st.shift_left_s > 0.0 or t - st.last_shift_s < p.shift_hold_s:
@@ -260,7 +250,7 @@ def shift(p, tab, st, led, t, v, f_req, p_elec_max, r_w):
     return True
 
 
-@jit
+@jit_inline
 def force_limits(p, tab, st, v, v_exp, r_w, p_dis, p_chg):
     """Largest motoring and regenerating wheel forces [N] this step.
 
@@ -293,7 +283,7 @@ def force_limits(p, tab, st, v, v_exp, r_w, p_dis, p_chg):
     return f_trac_max, n_e * tr * itot / (r_w * eta) * fade
 
 
-@jit
+@jit_inline
 def machine_power(p, tab, st, f_trac, f_regen, v_mid, r_w):
     """Mechanical and loss power of the motors at the mid-step speed: (P_mech, P_loss) [W]."""
     g = st.gear - 1

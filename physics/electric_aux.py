@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .auxiliaries import duty_for_average, duty_on
 from .interp import interp1
 from .sourced import Array, increasing, same_len
@@ -35,7 +35,7 @@ from .sourced import Array, increasing, same_len
 AuxTables = namedtuple("AuxTables", "hvac_temp_c hvac_kw air_brake_temp_c air_brake_duty")
 
 
-@jit
+@jit_inline
 def step(p, tab, st, t, t_amb, btms):
     """Auxiliary power of this step at time ``t`` [s], ambient ``t_amb`` [K], with the BTMS
     electrical power of ``btms`` (``btms.state``) on the same bus."""

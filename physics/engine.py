@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .interp import interp1, interp2_regular
 from .sourced import Array, increasing, same_len
 
@@ -142,7 +142,7 @@ def _dtype():
     return dtype("engine.params")
 
 
-@jit
+@jit_inline
 def full_load_torque(tab, omega):
     """Full-load brake torque [N m] at engine speed ``omega`` [rad/s] (zero past the governor)."""
     return interp1(omega, tab.full_load_speed_rads, tab.full_load_torque_nm)
@@ -166,7 +166,7 @@ def friction(p, omega):
                            p.displacement_m3)
 
 
-@jit
+@jit_inline
 def fuel_rate(p, tab, omega, torque):
     """Fuel mass rate [kg/s] at engine speed [rad/s] and brake torque [N m] (map); >= 0."""
     f = interp2_regular(omega, torque, p.fuel_speed0_rads, p.fuel_dspeed_rads,
@@ -219,7 +219,7 @@ def operating_point(p, st, f_trac, f_eb, w_in_mid, ratio, eta, r_w):
     return t_cl, w_e
 
 
-@jit
+@jit_inline
 def fuel(p, tab, st, t_cl, w_e, p_aux):
     """Brake torque (clutch + auxiliaries, at least -friction) and fuel rate; fuel cut when motoring."""
     t_eng = t_cl + p_aux / w_e

@@ -418,7 +418,7 @@ def record_fields(record: str) -> list[str]:
 
 def dtype(record: str) -> np.dtype:
     """The numpy structured dtype of a record (one field per documented variable)."""
-    return np.dtype([(n, GLOSSARY[n].dtype) for n in _RECORDS[record]])
+    return np.dtype([(n, GLOSSARY[n].dtype) for n in _RECORDS[record]], align=True)
 
 
 def zeros(record: str, n: int) -> np.ndarray:

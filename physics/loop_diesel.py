@@ -18,9 +18,17 @@ from collections import namedtuple
 
 from numba import njit, prange
 
-from . import _jit  # noqa: F401  (chooses the compiled-code cache folder first)
-from . import amt, diesel_aux, driver, engine, motion, road, tyre
-from ._jit import jit
+from . import (
+    _jit,  # noqa: F401  (chooses the compiled-code cache folder first)
+    amt,
+    diesel_aux,
+    driver,
+    engine,
+    motion,
+    road,
+    tyre,
+)
+from ._jit import jit_inline
 
 COMPONENTS = ("motion", "road", "tyre", "driver", "amt", "engine", "diesel_aux")
 Params = namedtuple("Params", COMPONENTS)
@@ -32,7 +40,7 @@ Tables = namedtuple("Tables", amt.GearTables._fields + engine.EngineTables._fiel
 GO, END = 0, 1
 
 
-@jit
+@jit_inline
 def _step(p, s, tab, led, g):
     """One step of ``dt``; returns (GO | END, position, speed at the step's end)."""
     mp, rp, tp, dp, gp, ep, ap = p
@@ -122,7 +130,7 @@ def _step(p, s, tab, led, g):
     return GO, s_new, v_new
 
 
-@jit
+@jit_inline
 def _trip(b, P, G, T, S, L, H):
     p = (P.motion[b], P.road[b], P.tyre[b], P.driver[b], P.amt[b], P.engine[b],
          P.diesel_aux[b])
@@ -134,20 +142,22 @@ def _trip(b, P, G, T, S, L, H):
     s[2].tire_temp_k = p[2].tire_temp0_k
     s[3].integral_mps2 = 0.0
     amt.start(p[4], T, s[4], ms.speed_mps, p[1].wheel_radius_m)
+    recording = H.motion.shape[1] > 0
     while not ms.done:
         if ms.time_s >= mp.time_max_s:
             break
         code, s_new, v_new = _step(p, s, T, led, g)
         if code == END:
             break
-        k = ms.step
-        motion.record(H.motion, b, k, s[0])
-        motion.record(H.road, b, k, s[1])
-        motion.record(H.tyre, b, k, s[2])
-        motion.record(H.driver, b, k, s[3])
-        motion.record(H.amt, b, k, s[4])
-        motion.record(H.engine, b, k, s[5])
-        motion.record(H.diesel_aux, b, k, s[6])
+        if recording:
+            k = ms.step
+            motion.record(H.motion, b, k, s[0])
+            motion.record(H.road, b, k, s[1])
+            motion.record(H.tyre, b, k, s[2])
+            motion.record(H.driver, b, k, s[3])
+            motion.record(H.amt, b, k, s[4])
+            motion.record(H.engine, b, k, s[5])
+            motion.record(H.diesel_aux, b, k, s[6])
         if not mp.trace_mode and not ms.dwelling:
             driver.integrate(p[3], s[3], mp.full_pedal, mp.dt_s)
         motion.commit(mp, ms, led, s_new, v_new)

@@ -19,9 +19,18 @@ from collections import namedtuple
 
 from numba import njit, prange
 
-from . import _jit  # noqa: F401  (chooses the compiled-code cache folder first)
-from . import battery, btms, driver, electric, electric_aux, motion, road, tyre
-from ._jit import jit
+from . import (
+    _jit,  # noqa: F401  (chooses the compiled-code cache folder first)
+    battery,
+    btms,
+    driver,
+    electric,
+    electric_aux,
+    motion,
+    road,
+    tyre,
+)
+from ._jit import jit_inline
 
 COMPONENTS = ("motion", "road", "tyre", "driver", "electric", "battery", "btms", "electric_aux")
 Params = namedtuple("Params", COMPONENTS)
@@ -33,7 +42,7 @@ Tables = namedtuple("Tables", electric.DriveTables._fields + battery.CellTables.
 GO, END, REPEAT = 0, 1, 2
 
 
-@jit
+@jit_inline
 def _step(p, s, tab, led, g):
     """One step of ``dt``; returns (GO | END | REPEAT, position, speed at the step's end)."""
     mp, rp, tp, dp, ep, bp, hp, ap = p
@@ -109,7 +118,7 @@ def _step(p, s, tab, led, g):
     return GO, s_new, v_new
 
 
-@jit
+@jit_inline
 def _trip(b, P, G, T, S, L, H):
     p = (P.motion[b], P.road[b], P.tyre[b], P.driver[b], P.electric[b], P.battery[b], P.btms[b],
          P.electric_aux[b])
@@ -123,6 +132,7 @@ def _trip(b, P, G, T, S, L, H):
     electric.start(p[4], T, s[4], ms.speed_mps, p[1].wheel_radius_m)
     battery.start(p[5], s[5])
     btms.start(p[6], s[6], s[5].cell_temp_k)
+    recording = H.motion.shape[1] > 0
     while not ms.done:
         if ms.time_s >= mp.time_max_s:
             break
@@ -131,15 +141,16 @@ def _trip(b, P, G, T, S, L, H):
             break
         if code == REPEAT:
             continue
-        k = ms.step
-        motion.record(H.motion, b, k, s[0])
-        motion.record(H.road, b, k, s[1])
-        motion.record(H.tyre, b, k, s[2])
-        motion.record(H.driver, b, k, s[3])
-        motion.record(H.electric, b, k, s[4])
-        motion.record(H.battery, b, k, s[5])
-        motion.record(H.btms, b, k, s[6])
-        motion.record(H.electric_aux, b, k, s[7])
+        if recording:
+            k = ms.step
+            motion.record(H.motion, b, k, s[0])
+            motion.record(H.road, b, k, s[1])
+            motion.record(H.tyre, b, k, s[2])
+            motion.record(H.driver, b, k, s[3])
+            motion.record(H.electric, b, k, s[4])
+            motion.record(H.battery, b, k, s[5])
+            motion.record(H.btms, b, k, s[6])
+            motion.record(H.electric_aux, b, k, s[7])
         if not mp.trace_mode and not ms.dwelling:
             driver.integrate(p[3], s[3], mp.full_pedal, mp.dt_s)
         motion.commit(mp, ms, led, s_new, v_new)

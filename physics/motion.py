@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections import namedtuple
 from dataclasses import dataclass
 
-from ._jit import jit
+from ._jit import jit, jit_inline
 from .interp import grid_index, lerp
 
 # Route and weather on the route grid, one row per scenario (float arrays [n_scenarios, n_max]).
@@ -35,7 +35,7 @@ RouteGrid = namedtuple("RouteGrid", "elevation_m grade_rad envelope_mps heading_
                                     "trace_speed_mps")
 
 
-@jit
+@jit_inline
 def scenario_grid(g, b):
     """The route grid of scenario ``b`` (1-D views)."""
     return RouteGrid(g.elevation_m[b], g.grade_rad[b], g.envelope_mps[b], g.heading_rad[b],
@@ -59,7 +59,7 @@ def start(mp, ms):
     ms.step = 0
 
 
-@jit
+@jit_inline
 def conditions(mp, ms, g):
     """Road and weather at the truck's position (linear between grid points; directions nearest)."""
     i, w = grid_index(ms.position_m, mp.ds_m, mp.n_points)
@@ -160,7 +160,7 @@ def held_at_rest(mp, ms, target_speed, dt):
     return False
 
 
-@jit
+@jit_inline
 def arrive(mp, ms, dst, s_new, v_new, v_mid, f_fric, m_eq, g):
     """Arrival at the next stop: snap to the stop point, come to rest, start the dwell.
 
@@ -224,7 +224,7 @@ def commit(mp, ms, led, s_new, v_new):
         ms.done = True
 
 
-@jit
+@jit_inline
 def finish(mp, ms, led, road, g):
     """End of the trip: potential energy M g (z_end - z_0), the check of the grade work."""
     i, w = grid_index(ms.position_m, mp.ds_m, mp.n_points)

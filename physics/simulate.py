@@ -17,8 +17,6 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 
-import numpy as np
-
 from .driver import Driver
 from .errors import ScenarioError, check_choice, check_range
 from .params import (

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from ._jit import jit
 
+
 @jit
 def crr_transient(tire_k, v, crr_0, crr_h, lam, shift_0, shift_h, alpha_v):
     """Rolling-resistance coefficient of a heavy-truck tyre (Hyttinen et al. 2022/2023).

@@ -15,19 +15,19 @@ from dray.physics.battery import (
     power_limits,
     rc_step,
 )
-from dray.physics.diesel import RPM, brake_specific_fuel_g_per_kwh, friction_torque
+from dray.physics.battery import pack as battery_pack
+from dray.physics.battery import tables as battery_tables
 from dray.physics.electric import efficiency_map, torque_limit
+from dray.physics.engine import RPM, brake_specific_fuel_g_per_kwh, friction_torque
+from dray.physics.glossary import pack_records
 from dray.physics.road import (
     aero_force,
     air_density,
-    crr_transient,
     drag_coefficient,
     pressure_at_elevation,
-    tire_steady_temp,
-    tire_temp_step,
-    tire_time_constant,
     yaw_and_air_speed,
 )
+from dray.physics.tyre import crr_transient, tire_steady_temp, tire_temp_step, tire_time_constant
 
 ROAD = load_road_load()
 TY = ROAD.tyre
@@ -111,10 +111,11 @@ def test_battery_ocv_table_is_chen2020():
 
 
 def _cp(soc=0.5, t=298.15):
-    c = load_cell()
-    return cell_parameters(soc, t, c.ocv.soc, c.ocv.voltage_v, c.ecm.soc, c.ecm.r0_ohm,
-                           c.ecm.r1_ohm, c.ecm.c1_f, c.ecm.activation_r0_j_per_mol,
-                           c.ecm.activation_r1_j_per_mol, 298.15)
+    tr = load_truck("electric")
+    c = tr.cell
+    p = pack_records("battery.params", [battery_pack(c.cell, c.ecm, tr.battery, 1, 10.0, soc,
+                                                     298.15)])[0]
+    return cell_parameters(p, battery_tables(c.cell, c.ocv, c.ecm), soc, t)
 
 
 def test_battery_current_delivers_requested_power():

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from dray.physics import DrayWarning, RouteError, parse_geojson, read_cycle, read_geojson
-from dray.physics.route import braking_envelope, geodesic_segments, parse_speed
+from dray.physics.geojson import parse_speed
+from dray.physics.route import braking_envelope, geodesic_segments
 
 from .conftest import EXAMPLES, cycle_files
 

@@ -20,8 +20,8 @@ from dray.physics import (
     simulate_batch,
 )
 from dray.physics.electric import loss_model_w
-from dray.physics.road import crr_transient, tire_steady_temp, tire_time_constant
 from dray.physics.route import build_route
+from dray.physics.tyre import crr_transient, tire_steady_temp, tire_time_constant
 
 from .conftest import EXAMPLES, cycle_files
 
@@ -290,14 +290,14 @@ def test_simulate_results_have_units_and_all_summary_fields():
 
 
 def test_simulate_every_output_is_in_the_glossary():
-    from dray.physics import layout
     from dray.physics.glossary import GLOSSARY
 
     for truck in ("electric", "diesel"):
-        d = simulate(make_vehicle(truck), read_geojson(TACOMA), Weather()).to_dict()
+        res = simulate(make_vehicle(truck), read_geojson(TACOMA), Weather(), Settings(record=True))
+        d = res.to_dict()
         missing = [k for k in d if k not in GLOSSARY]
         assert not missing, missing
-    assert all(ch in GLOSSARY for ch in layout.RECORD)
+        assert all(GLOSSARY[c].trace for c in res.trace.columns)
     assert all(v.unit and v.meaning for v in GLOSSARY.values())
 
 

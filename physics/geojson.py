@@ -1,0 +1,277 @@
+"""Routes from GeoJSON (RFC 7946) and GraphHopper JSON: geometry, speed limits, stop points.
+
+``read_geojson`` takes a file, ``parse_geojson`` text or an object (pvlib's
+reader naming); both return a :class:`~dray.physics.route.Route` on the
+uniform distance grid, and warn (``DrayWarning``) about what they assumed.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import DrayWarning, RouteError
+from .route import (
+    DEFAULT_DS_M,
+    DEFAULT_LIMIT_FALLBACK_MPH,
+    DEFAULT_LIMIT_MPH,
+    DEFAULT_SMOOTH_M,
+    KPH,
+    MPH,
+    STOP_DWELL_S,
+    Route,
+    build_route,
+    geodesic_segments,
+)
+
+
+# --------------------------------------------------------------------------- speed limits
+def parse_speed(value: Any, where: str = "maxspeed") -> float | None:
+    """An OSM-style ``maxspeed`` ("55 mph", "80", "80 km/h", 88.5) in m/s; None if absent."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        raise RouteError(f"{where} = {value!r} is not a speed")
+    if isinstance(value, (int, float)):
+        v = float(value) * KPH
+    else:
+        txt = str(value).strip().lower()
+        if txt in ("", "none", "signals", "walk", "variable"):
+            return None
+        unit = KPH
+        for suffix, u in (("mph", MPH), ("km/h", KPH), ("kmh", KPH), ("kph", KPH)):
+            if txt.endswith(suffix):
+                txt, unit = txt[: -len(suffix)].strip(), u
+                break
+        try:
+            v = float(txt) * unit
+        except ValueError:
+            raise RouteError(f"{where} = {value!r} is not a speed (expected e.g. '55 mph' or "
+                             "'80' km/h)") from None
+    if not (1.0 <= v <= 60.0):
+        raise RouteError(f"{where} = {value!r} is outside the valid range 4..216 km/h")
+    return v
+
+
+def _feature_limit(props: dict, where: str) -> tuple[float | None, str]:
+    for key, unit in (("speed_limit_kph", KPH), ("speed_limit_mph", MPH), ("speed_limit_mps", 1.0)):
+        if key in props and props[key] is not None:
+            val = props[key]
+            if isinstance(val, bool) or not isinstance(val, (int, float)):
+                raise RouteError(f"{where}.{key} = {val!r} is not a number")
+            v = float(val) * unit
+            if not (1.0 <= v <= 60.0):
+                raise RouteError(f"{where}.{key} = {val!r} is outside the valid range 4..216 km/h")
+            return v, key
+    if "maxspeed" in props:
+        v = parse_speed(props["maxspeed"], f"{where}.maxspeed")
+        if v is not None:
+            return v, "maxspeed"
+    return None, ""
+
+
+# --------------------------------------------------------------------------- GeoJSON
+def read_geojson(path: str | Path, **kwargs) -> Route:
+    """Read a route from a GeoJSON (RFC 7946) or GraphHopper JSON file; see :func:`parse_geojson`."""
+    p = Path(path)
+    if not p.exists():
+        raise RouteError(f"route file not found: {p}")
+    if p.is_dir():
+        raise RouteError(f"route path is a directory, expected a .geojson file: {p}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise RouteError(f"route file {p} is not UTF-8 text") from None
+    return parse_geojson(text, name=kwargs.pop("name", p.stem), **kwargs)
+
+
+def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float = DEFAULT_DS_M,
+                  smooth_m: float = DEFAULT_SMOOTH_M) -> Route:
+    """Parse GeoJSON text/object into a :class:`Route`.
+
+    Accepts ``LineString``, ``MultiLineString``, a ``Feature`` or a
+    ``FeatureCollection`` of them (joined in order), coordinates
+    ``[lon, lat]`` or ``[lon, lat, elevation_m]``; per-feature properties
+    ``speed_limit_kph`` / ``speed_limit_mph`` / ``maxspeed`` (OSM style) and
+    ``highway`` (context for a default limit).  ``Point`` features with a
+    ``stop`` property (``signal``, ``stop_sign``, ``gate``, ``stop``) and an
+    optional ``dwell_s`` become stop points, projected to the nearest vertex.
+    GraphHopper responses (``paths[0].points`` as GeoJSON,
+    ``details.max_speed`` as ``[from, to, km/h]``) are accepted too.
+    """
+    if isinstance(text_or_obj, str):
+        try:
+            obj = json.loads(text_or_obj)
+        except json.JSONDecodeError as exc:
+            raise RouteError(f"route '{name}' is not valid JSON: {exc.msg} at line {exc.lineno} "
+                             f"column {exc.colno}") from None
+    else:
+        obj = text_or_obj
+    if not isinstance(obj, dict):
+        raise RouteError(f"route '{name}': expected a GeoJSON object, got {type(obj).__name__}")
+    segments: list[tuple[np.ndarray, dict]] = []
+    points: list[tuple[np.ndarray, dict]] = []
+    if "paths" in obj:
+        segments = _graphhopper(obj, name)
+    else:
+        _collect(obj, {}, segments, points, name)
+    if not segments:
+        raise RouteError(f"route '{name}' has no LineString or MultiLineString geometry")
+    coords_l, limits, contexts, has_ele = [], [], [], []
+    for coords, props in segments:
+        where = f"route '{name}' feature {len(coords_l)}"
+        lim_per_vertex = props.pop("_vertex_limits", None)
+        lim, _ = _feature_limit(props, where) if lim_per_vertex is None else (None, "")
+        coords_l.append(coords[:, :2])
+        has_ele.append(coords.shape[1] >= 3)
+        if lim_per_vertex is not None:
+            limits.append(lim_per_vertex)
+        else:
+            limits.append(np.full(coords.shape[0], np.nan if lim is None else lim))
+        ctx = props.get("highway")
+        contexts.append(np.full(coords.shape[0], str(ctx) if ctx else "", dtype=object))
+    ll = np.vstack(coords_l)
+    if ll.shape[0] < 2 or np.all(np.abs(np.diff(ll, axis=0)) < 1e-9):
+        raise RouteError(f"route '{name}' has fewer than 2 distinct points")
+    if not all(has_ele):
+        ele = np.zeros(ll.shape[0])
+        if any(has_ele):
+            raise RouteError(f"route '{name}': some features have elevation and some do not")
+        warnings.warn(f"route '{name}' has no elevation: assuming a flat road", DrayWarning,
+                      stacklevel=2)
+    else:
+        ele = np.concatenate([c[:, 2] for c, _ in segments])
+    lim = np.concatenate(limits)
+    ctx = np.concatenate(contexts)
+    # drop repeated vertices (feature joints)
+    seg, head = geodesic_segments(ll[:, 0], ll[:, 1])
+    keep = np.concatenate([[True], seg > 1e-3])
+    ll, ele, lim, ctx = ll[keep], ele[keep], lim[keep], ctx[keep]
+    if ll.shape[0] < 2:
+        raise RouteError(f"route '{name}' has fewer than 2 distinct points")
+    seg, head = geodesic_segments(ll[:, 0], ll[:, 1])
+    dist = np.concatenate([[0.0], np.cumsum(seg)])
+    heading = np.append(head, head[-1])
+    missing = ~np.isfinite(lim)
+    if np.any(missing):
+        defaults = np.array([DEFAULT_LIMIT_MPH.get(c, DEFAULT_LIMIT_FALLBACK_MPH) * MPH
+                             for c in ctx[missing]])
+        lim[missing] = defaults
+        frac = float(np.sum(np.diff(dist)[missing[:-1]]) / max(dist[-1], 1e-9))
+        warnings.warn(f"route '{name}': no speed limit on {frac * 100:.0f} % of the distance; "
+                      f"assumed defaults by road type (motorway 65 mph, primary 45 mph, "
+                      f"residential 25 mph, otherwise {DEFAULT_LIMIT_FALLBACK_MPH:g} mph)",
+                      DrayWarning, stacklevel=2)
+    stops = []
+    for pt, props in points:
+        kind = str(props.get("stop"))
+        if kind not in STOP_DWELL_S:
+            raise RouteError(f"route '{name}': stop type '{kind}' unknown; valid: "
+                             f"{', '.join(STOP_DWELL_S)}")
+        dw = props.get("dwell_s", STOP_DWELL_S[kind])
+        if isinstance(dw, bool) or not isinstance(dw, (int, float)) or not 0 <= dw <= 3600:
+            raise RouteError(f"route '{name}': stop dwell_s = {dw!r} outside 0..3600 s")
+        # nearest vertex by local planar distance
+        kx = np.cos(np.radians(pt[1])) * (ll[:, 0] - pt[0])
+        ky = ll[:, 1] - pt[1]
+        j = int(np.argmin(kx * kx + ky * ky))
+        stops.append((float(dist[j]), float(dw)))
+    meta = {"source": "geojson", "n_vertices": int(ll.shape[0]),
+            "has_elevation": bool(all(has_ele)), "start_lon_lat": ll[0].tolist(),
+            "end_lon_lat": ll[-1].tolist()}
+    return build_route(dist, ele, lim, heading, stops, name=name, ds_m=ds_m, smooth_m=smooth_m,
+                       metadata=meta)
+
+
+def _coords(raw: Any, where: str) -> np.ndarray:
+    if not isinstance(raw, list) or len(raw) == 0:
+        raise RouteError(f"{where}: coordinates must be a non-empty array")
+    rows = []
+    for k, c in enumerate(raw):
+        if (not isinstance(c, list) or len(c) < 2 or len(c) > 4
+                or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in c)):
+            raise RouteError(f"{where}: position {k} = {c!r} is not [lon, lat] or "
+                             "[lon, lat, elevation_m]")
+        rows.append([float(x) for x in c[:3]])
+    if len({len(r) for r in rows}) != 1:
+        raise RouteError(f"{where}: positions mix 2 and 3 coordinates")
+    a = np.array(rows)
+    if not np.all(np.isfinite(a)):
+        k = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
+        raise RouteError(f"{where}: position {k} = {raw[k]!r} is not finite")
+    bad = (np.abs(a[:, 0]) > 180) | (np.abs(a[:, 1]) > 90)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise RouteError(f"{where}: position {k} = {raw[k]!r} has lon outside -180..180 or lat "
+                         "outside -90..90")
+    if a.shape[1] == 3 and np.any((a[:, 2] < -500) | (a[:, 2] > 9000)):
+        k = int(np.argmax((a[:, 2] < -500) | (a[:, 2] > 9000)))
+        raise RouteError(f"{where}: elevation {a[k, 2]:g} m at position {k} outside -500..9000 m")
+    return a
+
+
+def _collect(obj: dict, props: dict, segments: list, points: list, name: str) -> None:
+    typ = obj.get("type")
+    if typ == "FeatureCollection":
+        feats = obj.get("features")
+        if not isinstance(feats, list):
+            raise RouteError(f"route '{name}': FeatureCollection.features must be an array")
+        for f in feats:
+            if not isinstance(f, dict):
+                raise RouteError(f"route '{name}': a feature is not an object")
+            _collect(f, {}, segments, points, name)
+    elif typ == "Feature":
+        geom = obj.get("geometry")
+        pr = obj.get("properties") or {}
+        if not isinstance(pr, dict):
+            raise RouteError(f"route '{name}': Feature.properties must be an object")
+        if geom is None:
+            return
+        if not isinstance(geom, dict):
+            raise RouteError(f"route '{name}': Feature.geometry must be an object")
+        _collect(geom, pr, segments, points, name)
+    elif typ == "LineString":
+        segments.append((_coords(obj.get("coordinates"), f"route '{name}' LineString"),
+                         dict(props)))
+    elif typ == "MultiLineString":
+        parts = obj.get("coordinates")
+        if not isinstance(parts, list) or not parts:
+            raise RouteError(f"route '{name}': MultiLineString.coordinates must be an array")
+        for part in parts:
+            segments.append((_coords(part, f"route '{name}' MultiLineString"), dict(props)))
+    elif typ == "Point":
+        if "stop" in props:
+            c = _coords([obj.get("coordinates")], f"route '{name}' Point")[0]
+            points.append((c, dict(props)))
+    elif typ in ("Polygon", "MultiPolygon", "MultiPoint", "GeometryCollection"):
+        if typ == "GeometryCollection":
+            for g in obj.get("geometries") or []:
+                _collect(g, props, segments, points, name)
+    else:
+        raise RouteError(f"route '{name}': unsupported GeoJSON type {typ!r}; expected "
+                         "LineString, MultiLineString, Feature or FeatureCollection")
+
+
+def _graphhopper(obj: dict, name: str) -> list:
+    paths = obj.get("paths")
+    if not isinstance(paths, list) or not paths or not isinstance(paths[0], dict):
+        raise RouteError(f"route '{name}': GraphHopper response without paths[0]")
+    pts = paths[0].get("points")
+    if not isinstance(pts, dict) or pts.get("type") != "LineString":
+        raise RouteError(f"route '{name}': GraphHopper paths[0].points must be GeoJSON "
+                         "(request with points_encoded=false)")
+    coords = _coords(pts.get("coordinates"), f"route '{name}' GraphHopper points")
+    lim = np.full(coords.shape[0], np.nan)
+    for item in (paths[0].get("details") or {}).get("max_speed", []) or []:
+        if not (isinstance(item, list) and len(item) == 3):
+            raise RouteError(f"route '{name}': details.max_speed entries must be [from, to, value]")
+        a, b, val = item
+        if val is None:
+            continue
+        v = parse_speed(val, f"route '{name}' details.max_speed")
+        lim[int(a): int(b) + 1] = v
+    return [(coords, {"_vertex_limits": lim})]
