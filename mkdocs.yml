@@ -82,9 +82,6 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.inlinehilite
   - pymdownx.superfences
-  - pymdownx.snippets:
-      base_path: ["."]
-      check_paths: true
 
 # MathJax renders the equations in the browser (the build needs no network;
 # viewing the equations needs the CDN, the rest of the site works offline).
