@@ -36,8 +36,10 @@ J_PER_KWH = 3.6e6
 
 
 @lru_cache(maxsize=1)
-def _motion_constants():
-    return load_motion()
+def _motion_constants() -> dict:
+    """The motion.toml constants as the fields of the ``motion.params`` record."""
+    mc = load_motion()
+    return {f: getattr(mc, f) for f in glossary.record_fields("motion.params") if hasattr(mc, f)}
 
 
 _TABLES: dict[int, tuple] = {}
@@ -86,15 +88,13 @@ def _stops(route, cycle) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _motion_row(veh, route, cycle, st) -> dict:
-    mc = _motion_constants()
     row = {"dt_s": st.dt_s, "trace_mode": cycle is not None, "launch_test": st.launch_test,
            "recharge_when_empty": st.recharge_when_empty, "n_points": route.distance_m.size,
            "ds_m": route.ds_m,
            "n_stops": 0 if cycle is not None else _stops(route, cycle)[0].size,
            "n_trace": cycle.speed_mps.size if cycle is not None else 2,
            "trace_dt_s": cycle.dt_s if cycle is not None else 1.0,
-           **{f: getattr(mc, f) for f in glossary.record_fields("motion.params")
-              if hasattr(mc, f)}}
+           **_motion_constants()}
     if cycle is not None:
         row["time_max_s"] = float(cycle.time_s[-1]) + st.dt_s
         row["initial_speed_mps"] = float(cycle.speed_mps[0])  # a cycle may start at speed

@@ -88,14 +88,12 @@ class DieselAux:
     engine_fan_phase: float
     hvac_kw: Array
     hvac_period_s: float
-    hvac_duty_nominal: float
     hvac_phase: float
     hvac_reference_rpm: float
     hvac_load_temp_degc: Array
     hvac_load_kw: Array
     air_brake_kw: Array
     air_brake_period_s: float
-    air_brake_duty_nominal: float
     air_brake_phase: float
     air_brake_duty_temp_degc: Array
     air_brake_duty: Array

@@ -75,13 +75,11 @@ class ElectricAux:
 
     hvac_kw: float
     hvac_period_s: float
-    hvac_duty_nominal: float
     hvac_phase: float
     hvac_load_temp_degc: Array
     hvac_load_kw: Array
     air_brake_kw: float
     air_brake_period_s: float
-    air_brake_duty_nominal: float
     air_brake_phase: float
     air_brake_duty_temp_degc: Array
     air_brake_duty: Array

@@ -16,6 +16,7 @@ sets it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -416,6 +417,7 @@ def record_fields(record: str) -> list[str]:
     return list(_RECORDS[record])
 
 
+@cache
 def dtype(record: str) -> np.dtype:
     """The numpy structured dtype of a record (one field per documented variable)."""
     return np.dtype([(n, GLOSSARY[n].dtype) for n in _RECORDS[record]], align=True)
@@ -449,9 +451,10 @@ def describe(name: str) -> Variable:
 def pack_records(record: str, rows: list[dict]) -> np.ndarray:
     """An array of records from one dict per scenario; every field must be given, no other."""
     names = _RECORDS[record]
+    want = set(names)
     out = np.zeros(len(rows), dtype(record))
     for i, row in enumerate(rows):
-        if set(row) != set(names):
+        if row.keys() != want:
             missing = sorted(set(names) - set(row))
             extra = sorted(set(row) - set(names))
             raise KeyError(f"record {record}: missing {missing}, unknown {extra}")

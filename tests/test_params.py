@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from dray.physics import ParameterError, load_cell, load_road_load, load_truck, make_vehicle
+from dray.physics.errors import ScenarioError
 from dray.physics.params import DATA
 
 
@@ -73,11 +74,11 @@ def test_params_pack_mass_follows_cell_count_and_costs_payload():
 def test_params_legal_mass_limits():
     road = load_road_load()
     assert road.limits.gross_mass_legal_kg == pytest.approx(80_000 * 0.45359237, abs=1)
-    with pytest.raises(Exception, match=r"payload = 30000 kg is outside the valid range 0\.\."):
+    with pytest.raises(ScenarioError, match=r"payload = 30000 kg is outside the valid range 0\.\."):
         make_vehicle("diesel", payload_kg=30_000)
     # the zero-emission allowance lets the electric truck be 907 kg heavier
     make_vehicle("electric", gross_mass_kg=36_287 + 900)
-    with pytest.raises(Exception, match="gross mass"):
+    with pytest.raises(ScenarioError, match="gross mass"):
         make_vehicle("diesel", gross_mass_kg=36_287 + 900)
 
 

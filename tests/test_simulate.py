@@ -20,6 +20,7 @@ from dray.physics import (
     simulate_batch,
 )
 from dray.physics.electric import loss_model_w
+from dray.physics.errors import ScenarioError
 from dray.physics.route import build_route
 from dray.physics.tyre import crr_transient, tire_steady_temp, tire_time_constant
 
@@ -269,7 +270,7 @@ def test_simulate_depleted_battery_is_recorded_not_an_error():
 
 
 def test_simulate_time_step_setting_is_validated():
-    with pytest.raises(Exception, match="time step"):
+    with pytest.raises(ScenarioError, match="time step"):
         Settings(dt_s=0.0)
 
 
