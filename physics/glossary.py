@@ -168,7 +168,8 @@ _add("road.params",
 _add("road.state",
      ("aero_force_n", "N", "aerodynamic drag force", "trace"),
      ("grade_force_n", "N", "grade force M g sin(alpha)", "trace"),
-     ("cd", "1", "drag coefficient at the current yaw angle", "trace"))
+     ("cd", "1", "drag coefficient at the current yaw angle", "trace"),
+     ("yaw_deg", "deg", "aerodynamic yaw angle of the relative wind", "trace"))
 
 # ============================================================================ tyre
 _add("tyre.params",

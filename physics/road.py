@@ -135,6 +135,7 @@ def traction_limit(p, alpha):
 def step(p, st, ms, v):
     """Aerodynamic and grade forces of this step at speed ``v`` [m/s] (into ``road.state``)."""
     psi, u = yaw_and_air_speed(v, ms.wind_speed_mps, ms.wind_from_rad, ms.heading_rad)
+    st.yaw_deg = math.degrees(psi)
     st.cd = drag_coefficient(p.cd0, p.yaw_k1_per_deg, p.yaw_k2_per_deg2, p.yaw_cap_deg, psi)
     st.aero_force_n = aero_force(ms.air_density, st.cd, p.frontal_area_m2, u)
     st.grade_force_n = grade_force(p.mass_kg, p.gravity_mps2, ms.grade_rad)
