@@ -314,3 +314,15 @@ def test_simulate_recharge_when_empty_drives_on_and_counts():
         battery_kwh=600), route, Weather())
     assert big.completed and not big.battery_depleted
     assert res.battery_net_kwh == pytest.approx(big.battery_net_kwh, rel=0.03)
+
+
+def test_simulate_trace_yaw_angle_is_the_crosswind_angle():
+    """Heading north, wind from the east (90 deg) at 5 m/s: psi = atan(5 / v) once at speed."""
+    route = flat_route(8_000.0, 20.0, heading_rad=0.0)
+    res = simulate(make_vehicle("electric"), route, Weather(wind_mps=5.0, wind_from_deg=90.0),
+                   Settings(record=True))
+    tr = res.trace[res.trace.speed_mps > 15.0]
+    expected = np.degrees(np.arctan(5.0 / tr.speed_mps.to_numpy()))
+    assert np.allclose(tr.yaw_deg.to_numpy(), expected, rtol=1e-12)
+    still = simulate(make_vehicle("electric"), route, Weather(), Settings(record=True)).trace
+    assert np.all(still.yaw_deg.to_numpy() == 0.0)
