@@ -19,8 +19,8 @@ from dray.cli.surrogate_cmds import predict_cmd, serve_cmd, surrogate_app
 
 app = typer.Typer(
     name="dray",
-    help="Energy use of battery-electric and diesel drayage trucks: full physics simulation "
-         "(and, in later versions, designed experiments and surrogate models).",
+    help="Energy use of battery-electric and diesel drayage trucks: full physics simulation, "
+         "designed experiments, surrogate models and the services built on them.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,

@@ -72,7 +72,7 @@ def simulate_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="Print the trip summary as one JSON "
                                                          "object.")] = False,
 ) -> None:
-    """Simulate one trip and print its summary (physics.md section 9)."""
+    """Simulate one trip and print its summary (fields: the docs' variables glossary)."""
     from dray.physics import Settings, Weather, make_vehicle, simulate
 
     if payload_kg is not None and gross_mass_kg is not None:
