@@ -28,6 +28,7 @@ from .motion import MotionConstants
 from .road import Configuration, Limits
 from .sourced import DATA, digest, known_sections, read_toml, section
 from .tyre import Tyre
+from .vocabulary import DRIVERS, TRUCKS, Truck  # noqa: F401  (DRIVERS, TRUCKS re-exported)
 
 
 # --------------------------------------------------------------------------- road load
@@ -63,9 +64,6 @@ def load_motion(path: str | Path | None = None) -> MotionConstants:
 
 
 # --------------------------------------------------------------------------- drivers
-DRIVERS = ("conservative", "calm", "aggressive")
-
-
 def load_driver(name: str = "conservative", path: str | Path | None = None) -> Driver:
     from .errors import check_choice
 
@@ -161,16 +159,10 @@ class ElectricTruck:
         return self.vehicle.tractor_mass_without_pack_kg + self.pack_mass_kg(b)
 
 
-TRUCKS = ("electric", "diesel")
-
-
 def load_truck(name: str = "electric", path: str | Path | None = None) -> DieselTruck | ElectricTruck:
     """Load a truck parameter set: ``"electric"``, ``"diesel"`` or a TOML file path."""
     if path is None:
-        from .errors import check_choice
-
-        check_choice("truck", name, TRUCKS, error=ParameterError)
-        fname = {"electric": "electric_tractor.toml", "diesel": "diesel_tractor.toml"}[name]
+        fname = f"{Truck.check(name, ParameterError)}_tractor.toml"
         p: Any = DATA / "trucks" / fname
     else:
         p = Path(path)

@@ -20,7 +20,6 @@ from functools import lru_cache
 from .driver import Driver
 from .errors import ScenarioError, check_choice, check_range
 from .params import (
-    DRIVERS,
     DieselTruck,
     ElectricTruck,
     RoadLoad,
@@ -29,9 +28,9 @@ from .params import (
     load_truck,
 )
 from .route import DriveCycle, Route
+from .vocabulary import CONFIGS, Config  # noqa: F401  (CONFIGS re-exported)
+from .vocabulary import Driver as DriverName
 from .weather import Weather
-
-CONFIGS = ("container", "bobtail", "flatbed")
 
 
 # --------------------------------------------------------------------------- vehicle
@@ -98,8 +97,8 @@ def make_vehicle(truck: str | DieselTruck | ElectricTruck = "electric", *,
     """
     t = _truck(truck) if isinstance(truck, str) else truck
     road = _road()
-    check_choice("configuration", config, CONFIGS)
-    check_choice("driver", driver, DRIVERS)
+    config = str(Config.check(config))
+    driver = str(DriverName.check(driver))
     bkwh = None
     if t.powertrain == "electric":
         assert isinstance(t, ElectricTruck)
