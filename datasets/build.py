@@ -30,6 +30,7 @@ import pandas as pd
 
 from dray.physics.errors import BuildError
 
+from .columns import RESULT_COLUMNS
 from .design import Spec, design_table
 from .ports import load_port
 from .routes import (
@@ -154,14 +155,6 @@ SEASON = {12: "winter", 1: "winter", 2: "winter", 3: "spring", 4: "spring", 5: "
           6: "summer", 7: "summer", 8: "summer", 9: "autumn", 10: "autumn", 11: "autumn"}
 RESULT_SKIP = {"truck", "config", "route", "gross_mass_kg", "payload_kg", "battery_kwh",
                "initial_soc"}
-ALL_RESULT_COLUMNS = (
-    "distance_km", "duration_s", "mean_speed_kph", "completed", "trace_miss_share",
-    "stop_time_s", "aux_kwh", "mean_temp_c", "stuck", "battery_out_kwh", "regen_kwh",
-    "battery_net_kwh", "kwh_per_100km", "final_soc", "min_soc", "max_cell_temp_c",
-    "battery_depleted", "recharges", "fuel_kg", "fuel_l", "l_per_100km", "fuel_kwh",
-    "aux_hvac_kwh", "aux_air_brake_kwh", "aux_rest_kwh", "aux_btms_heater_kwh",
-    "aux_btms_chiller_kwh",
-)
 
 
 def _flatten(d: dict) -> dict:
@@ -175,11 +168,11 @@ def _flatten(d: dict) -> dict:
         else:
             out[k] = v
     # same columns for both powertrains (NaN where a quantity does not apply)
-    for k in ALL_RESULT_COLUMNS:
+    for k in RESULT_COLUMNS:  # documented in dray.datasets.columns
         out.setdefault(k, np.nan)
     for k in ("completed", "stuck", "battery_depleted"):
         out[k] = out[k] is True  # NaN (diesel) reads as False
-    return {k: out[k] for k in ALL_RESULT_COLUMNS}
+    return {k: out[k] for k in RESULT_COLUMNS}
 
 
 # --------------------------------------------------------------------------- files

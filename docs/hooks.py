@@ -721,6 +721,7 @@ def _attr_table(items: list[Any], first: str = "name", extra: dict | None = None
 
 
 def glossary_page() -> str:
+    import dray.datasets.columns  # noqa: F401  (documents the dataset columns in the glossary)
     from dray.physics.glossary import GLOSSARY
 
     variables = list(GLOSSARY.values()) if isinstance(GLOSSARY, dict) else list(GLOSSARY)
@@ -732,7 +733,9 @@ def glossary_page() -> str:
            "otherwise be ambiguous; unit `1` is a dimensionless fraction, `-` a label or flag.",
            "", "## Simulator variables", "",
            "Trip summary fields (`TripResult`, `dray simulate --json`), per-step trace channels "
-           "(`Settings(record=True)`, `dray simulate --trace`) and scenario inputs.", "",
+           "(`Settings(record=True)`, `dray simulate --trace`: the state fields marked `trace`), "
+           "scenario inputs, the fields of the compiled simulator's records and the columns of "
+           "a dataset (groups `dataset.*`).", "",
            _attr_table(variables), ""]
     by_record: dict[str, list[str]] = {}
     for v in variables:
@@ -745,7 +748,8 @@ def glossary_page() -> str:
     if by_record:
         out += ["### By record", "",
                 "The records of the compiled simulator (each component's parameters and state, "
-                "the energy ledger) and the variables they hold.", "",
+                "the energy ledger), the groups `trip` and `inputs`, and the dataset column "
+                "groups, with the variables they hold.", "",
                 _table(["record", "variables"],
                        [[f"`{r}`", ", ".join(names)] for r, names in by_record.items()]), ""]
     try:

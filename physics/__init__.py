@@ -5,6 +5,7 @@ Public API::
     make_vehicle, Vehicle, Settings, Simulation, simulate, simulate_batch, TripResult
     Route, DriveCycle, read_geojson, parse_geojson, read_cycle, make_cycle, flat_route
     Weather, load_truck, load_cell, load_driver, load_road_load
+    Truck, Config, Driver (the vocabularies), recorded_warnings
     performance_table
 
 Structure: one module per component (``road``, ``tyre``, ``driver``, ``motion``,
@@ -22,6 +23,7 @@ from .errors import (
     ParameterError,
     RouteError,
     ScenarioError,
+    recorded_warnings,
 )
 from .geojson import parse_geojson, read_geojson
 from .params import load_cell, load_driver, load_road_load, load_truck
@@ -34,7 +36,6 @@ from .route import (
     read_cycle,
 )
 from .simulate import (
-    CONFIGS,
     Settings,
     Simulation,
     TripResult,
@@ -44,12 +45,14 @@ from .simulate import (
     simulate,
     simulate_batch,
 )
+from .vocabulary import CONFIGS, DRIVERS, TRUCKS, Config, Driver, Truck
 from .weather import Weather
 
 __all__ = [
-    "CONFIGS", "DrayError", "DrayUsageError", "DrayWarning", "DriveCycle", "ParameterError",
-    "Route", "RouteError", "ScenarioError", "Settings", "Simulation", "TripResult", "Vehicle",
-    "Weather", "build_route", "flat_route", "gross_mass_limit_kg", "load_cell", "load_driver",
-    "load_road_load", "load_truck", "make_cycle", "make_vehicle", "parse_geojson", "read_cycle",
-    "read_geojson", "simulate", "simulate_batch",
+    "CONFIGS", "Config", "DRIVERS", "DrayError", "DrayUsageError", "DrayWarning", "DriveCycle",
+    "Driver", "ParameterError", "Route", "RouteError", "ScenarioError", "Settings", "Simulation",
+    "TRUCKS", "TripResult", "Truck", "Vehicle", "Weather", "build_route", "flat_route",
+    "gross_mass_limit_kg", "load_cell", "load_driver", "load_road_load", "load_truck",
+    "make_cycle", "make_vehicle", "parse_geojson", "read_cycle", "read_geojson",
+    "recorded_warnings", "simulate", "simulate_batch",
 ]

@@ -26,21 +26,24 @@ class Variable:
     name: str
     unit: str
     meaning: str
-    records: tuple[str, ...] = ()  # "<component>.params" / "<component>.state" / "ledger"
+    records: tuple[str, ...] = ()  # "<component>.params" / ".state" / "ledger", or a group
     dtype: str = "f8"
     trace: bool = False  # a state field recorded as a column of the per-step trace
 
 
 GLOSSARY: dict[str, Variable] = {}
-_RECORDS: dict[str, list[str]] = {}
+_RECORDS: dict[str, list[str]] = {}  # record or group -> its variables in order
 
 
-def _add(record: str, *rows: tuple) -> None:
-    """Rows ``(name, unit, meaning[, flags])``; flags: ``trace``, ``i8``, ``?`` (bool).
+def document(record: str, *rows: tuple) -> None:
+    """Document variables of a record or group: rows ``(name, unit, meaning[, flags])``.
 
-    A row of just ``(name,)`` adds an already documented variable to ``record``.
+    Flags: ``trace``, ``i8``, ``?`` (bool).  A row of just ``(name,)`` adds an
+    already documented variable to ``record``.  Groups that are not records of
+    the compiled code (``trip``, ``inputs``, the datasets' ``dataset.*``) list
+    variables by topic; other packages document their own columns here.
     """
-    names = _RECORDS.setdefault(record, []) if record else []
+    names = _RECORDS.setdefault(record, [])
     for row in rows:
         name = row[0]
         if len(row) == 1:
@@ -52,14 +55,12 @@ def _add(record: str, *rows: tuple) -> None:
             if name in GLOSSARY:
                 raise ValueError(f"glossary: {name} is documented twice")
             dt = "i8" if "i8" in flags else ("?" if "?" in flags else "f8")
-            GLOSSARY[name] = Variable(name, row[1], row[2], (record,) if record else (), dt,
-                                      "trace" in flags)
-        if record:
-            names.append(name)
+            GLOSSARY[name] = Variable(name, row[1], row[2], (record,), dt, "trace" in flags)
+        names.append(name)
 
 
 # ============================================================================ trip summary
-_add("",
+document("trip",
      ("truck", "-", "powertrain: electric or diesel"),
      ("config", "-", "configuration: container (tractor + container chassis + container), "
                      "bobtail (tractor only) or flatbed"),
@@ -97,8 +98,8 @@ _add("",
      ("fuel_l", "L", "diesel fuel volume burnt (at the fuel density of the parameter set)"),
      ("l_per_100km", "L/100 km", "fuel_l per 100 km"),
      ("fuel_kwh", "kWh", "fuel energy at the lower heating value"),
-     ("stuck", "-", "the truck could not move for stuck_time_s while asked to", "?"),
-     # ---- scenario inputs
+     ("stuck", "-", "the truck could not move for stuck_time_s while asked to", "?"))
+document("inputs",
      ("temp_c", "degC", "ambient temperature"),
      ("air_density_kgm3", "kg/m^3", "air density"),
      ("pressure_pa", "Pa", "station air pressure"),
@@ -108,7 +109,7 @@ _add("",
      ("pack_temp_c", "degC", "pack temperature at departure (default: ambient)"))
 
 # ============================================================================ motion (shared)
-_add("motion.params",
+document("motion.params",
      ("dt_s", "s", "fixed time step"),
      ("time_max_s", "s", "time limit of the trip (the loop stops there)"),
      ("trace_mode", "-", "the driver follows a drive cycle's speed trace", "?"),
@@ -129,7 +130,7 @@ _add("motion.params",
      ("full_pedal", "1", "accelerator position counted as full pedal"),
      ("full_brake_factor", "1", "full brake pedal gives this multiple of the driver's firm "
                                 "braking deceleration"))
-_add("motion.state",
+document("motion.state",
      ("time_s", "s", "time since departure", "trace"),
      ("position_m", "m", "distance along the route", "trace"),
      ("speed_mps", "m/s", "vehicle speed", "trace"),
@@ -154,7 +155,7 @@ _add("motion.state",
      ("step", "-", "steps taken", "i8"))
 
 # ============================================================================ road / aero
-_add("road.params",
+document("road.params",
      ("mass_kg", "kg", "gross vehicle mass"),
      ("equivalent_mass_kg", "kg", "mass plus the wheels' rotating inertia as mass"),
      ("gravity_mps2", "m/s^2", "gravitational acceleration"),
@@ -165,14 +166,14 @@ _add("road.params",
      ("yaw_cap_deg", "deg", "yaw angle beyond which Cd stays constant"),
      ("wheel_radius_m", "m", "dynamic rolling radius of the drive tyres"),
      ("drive_friction", "1", "tyre-road friction times the drive axles' share of the weight"))
-_add("road.state",
+document("road.state",
      ("aero_force_n", "N", "aerodynamic drag force", "trace"),
      ("grade_force_n", "N", "grade force M g sin(alpha)", "trace"),
      ("cd", "1", "drag coefficient at the current yaw angle", "trace"),
      ("yaw_deg", "deg", "aerodynamic yaw angle of the relative wind", "trace"))
 
 # ============================================================================ tyre
-_add("tyre.params",
+document("tyre.params",
      ("crr_0", "1", "Crr at 0 degC effective tyre temperature"),
      ("crr_h", "1", "asymptotic Crr of a hot tyre"),
      ("lambda_degc", "K", "decay scale of Crr with tyre temperature"),
@@ -187,13 +188,13 @@ _add("tyre.params",
      ("gamma_mps", "m/s", "speed scale of the approach to the linear regime"),
      ("t_aref_degc", "degC", "reference ambient temperature of the stabilised-temperature fit"),
      ("tire_temp0_k", "K", "tyre temperature at departure"))
-_add("tyre.state",
+document("tyre.state",
      ("tire_temp_k", "K", "tyre shoulder temperature", "trace"),
      ("crr", "1", "rolling-resistance coefficient", "trace"),
      ("roll_force_n", "N", "rolling-resistance force", "trace"))
 
 # ============================================================================ driver
-_add("driver.params",
+document("driver.params",
      ("accel_max_mps2", "m/s^2", "comfortable acceleration at low speed"),
      ("accel_fade_speed_mps", "m/s", "speed at which the desired acceleration has faded"),
      ("accel_fade_drop", "1", "share of the acceleration lost by the fade speed"),
@@ -206,7 +207,7 @@ _add("driver.params",
      ("stop_brake_share", "1", "braking for a stop starts when the stopping deceleration "
                                "exceeds this share of the comfortable one"),
      ("preview_s", "s", "look-ahead time for the target speed"))
-_add("driver.state",
+document("driver.state",
      ("target_speed_mps", "m/s", "the driver's target speed", "trace"),
      ("accel_demand_mps2", "m/s^2", "desired acceleration"),
      ("speed_error_mps", "m/s", "target minus actual speed"),
@@ -215,7 +216,7 @@ _add("driver.state",
      ("brake_pedal", "1", "brake pedal position 0..1", "trace"))
 
 # ============================================================================ electric drive
-_add("electric.params",
+document("electric.params",
      ("n_motors", "-", "motors (one per e-axle)"),
      ("peak_torque_nm", "N m", "peak torque of one motor"),
      ("peak_power_w", "W", "peak power of one motor"),
@@ -240,7 +241,7 @@ _add("electric.params",
      ("loss_dspeed_rads", "rad/s", "speed step of the loss map"),
      ("loss_torque0_nm", "N m", "first torque of the loss map"),
      ("loss_dtorque_nm", "N m", "torque step of the loss map"))
-_add("electric.state",
+document("electric.state",
      ("gear", "-", "engaged gear (1 = first)", "i8 trace"),
      ("shift_left_s", "s", "torque interruption left of the current shift"),
      ("last_shift_s", "s", "time of the last shift"),
@@ -248,7 +249,7 @@ _add("electric.state",
      ("machine_torque_nm", "N m", "torque of one motor, or engine brake torque", "trace"))
 
 # ============================================================================ battery
-_add("battery.params",
+document("battery.params",
      ("n_cells", "-", "cells in the pack (series x parallel)"),
      ("n_parallel", "-", "parallel strings"),
      ("capacity_as", "A s", "cell capacity"),
@@ -267,7 +268,7 @@ _add("battery.params",
      ("soc_floor", "1", "state of charge at which the pack counts as empty"),
      ("cell_temp0_k", "K", "cell temperature at departure"),
      ("housing_temp0_k", "K", "housing temperature at departure"))
-_add("battery.state",
+document("battery.state",
      ("soc", "1", "state of charge", "trace"),
      ("rc_voltage_v", "V", "voltage across the cell's RC element"),
      ("cell_temp_k", "K", "cell temperature", "trace"),
@@ -286,7 +287,7 @@ _add("battery.state",
      ("depleted", "-", "the pack ran empty", "?"))
 
 # ============================================================================ BTMS
-_add("btms.params",
+document("btms.params",
      ("heat_w", "W", "BTMS heat rate into the housing while heating"),
      ("cool_w", "W", "BTMS heat rate out of the housing while cooling"),
      ("heater_cop", "1", "coefficient of performance of the heater"),
@@ -295,7 +296,7 @@ _add("btms.params",
      ("heat_off_k", "K", "heating stops above this cell temperature"),
      ("cool_on_k", "K", "cooling starts above this cell temperature"),
      ("cool_off_k", "K", "cooling stops below this cell temperature"))
-_add("btms.state",
+document("btms.state",
      ("mode", "-", "thermostat: 0 off, 1 heating, 2 cooling", "i8"),
      ("heat_to_pack_w", "W", "net BTMS heat into the housing (cooling negative)"),
      ("heater_power_w", "W", "BTMS heater electrical power"),
@@ -303,7 +304,7 @@ _add("btms.state",
      ("btms_power_w", "W", "BTMS heater or chiller electrical power", "trace"))
 
 # ============================================================================ electric auxiliaries
-_add("electric_aux.params",
+document("electric_aux.params",
      ("hvac_on_w", "W", "HVAC compressor power when on"),
      ("hvac_period_s", "s", "HVAC duty period"),
      ("hvac_phase", "1", "HVAC phase within its period"),
@@ -319,14 +320,14 @@ _add("electric_aux.params",
      ("fan_duty", "1", "cooling fan duty"),
      ("fan_phase", "1", "cooling fan phase within its period"),
      ("continuous_w", "W", "continuous items: pumps and electrical loads"))
-_add("electric_aux.state",
+document("electric_aux.state",
      ("aux_power_w", "W", "auxiliary power (all items)", "trace"),
      ("hvac_power_w", "W", "HVAC power", "trace"),
      ("air_brake_power_w", "W", "air compressor power"),
      ("aux_rest_power_w", "W", "auxiliary power besides HVAC, air brake and BTMS"))
 
 # ============================================================================ diesel engine
-_add("engine.params",
+document("engine.params",
      ("idle_speed_rads", "rad/s", "idle speed"),
      ("launch_speed_rads", "rad/s", "engine speed held while the clutch slips at launch"),
      ("governed_speed_rads", "rad/s", "high-idle (governor) speed"),
@@ -341,14 +342,14 @@ _add("engine.params",
      ("fuel_dspeed_rads", "rad/s", "speed step of the fuel map"),
      ("fuel_torque0_nm", "N m", "first torque of the fuel map"),
      ("fuel_dtorque_nm", "N m", "torque step of the fuel map"))
-_add("engine.state",
+document("engine.state",
      ("machine_speed_rads",), ("machine_torque_nm",),
      ("fuel_rate_kgps", "kg/s", "fuel mass flow", "trace"),
      ("slipping", "-", "the launch clutch slips", "?"),
      ("engaged", "-", "the clutch is closed", "?"))
 
 # ============================================================================ AMT
-_add("amt.params",
+document("amt.params",
      ("final_drive_ratio",), ("final_drive_efficiency",), ("shift_time_s",), ("shift_hold_s",),
      ("transmission_inertia_kgm2", "kg m^2", "transmission inertia referred to its input"),
      ("input_torque_max_nm", "N m", "input torque rating"),
@@ -366,23 +367,23 @@ _add("amt.params",
                                      "speed"),
      ("controller_filter_s", "s", "time constant of the pedal and acceleration filters"),
      ("launch_shift_speed_mps", "m/s", "below this speed the start gear is chosen"))
-_add("amt.state",
+document("amt.state",
      ("gear",), ("shift_left_s",), ("last_shift_s",),
      ("last_direction", "-", "direction of the last shift (+1 up, -1 down)", "i8"),
      ("pedal_filtered", "1", "low-passed accelerator pedal the shift logic sees"),
      ("accel_filtered_mps2", "m/s^2", "low-passed acceleration the shift logic sees"))
 
 # ============================================================================ diesel auxiliaries
-_add("diesel_aux.params",
+document("diesel_aux.params",
      ("hvac_period_s",), ("hvac_phase",), ("air_brake_period_s",), ("air_brake_phase",),
      ("steering_period_s",), ("steering_duty",), ("steering_phase",),
      ("fan_period_s",), ("fan_duty",), ("fan_phase",), ("continuous_w",),
      ("hvac_reference_rpm", "rpm", "engine speed at which the HVAC load curve is given"))
-_add("diesel_aux.state",
+document("diesel_aux.state",
      ("aux_power_w",), ("hvac_power_w",), ("air_brake_power_w",))
 
 # ============================================================================ energy ledger
-_add("ledger",
+document("ledger",
      ("source_j", "J", "battery chemical energy (V_oc I) or fuel energy (LHV)"),
      ("battery_out_j", "J", "chemical energy taken from the cells"),
      ("battery_in_j", "J", "chemical energy stored in the cells"),
@@ -414,7 +415,7 @@ _add("ledger",
 
 
 def record_fields(record: str) -> list[str]:
-    """Field names of a record in order."""
+    """Field names of a record (or the variables of a group) in order."""
     return list(_RECORDS[record])
 
 
@@ -442,11 +443,6 @@ def trace_columns(records: list[str]) -> list[tuple[str, str]]:
                 seen.add(name)
                 break
     return out
-
-
-def describe(name: str) -> Variable:
-    """The glossary entry of a variable (KeyError if it is not documented)."""
-    return GLOSSARY[name]
 
 
 def pack_records(record: str, rows: list[dict]) -> np.ndarray:

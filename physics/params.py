@@ -11,7 +11,6 @@ keys refused); the component's ``pack`` function converts it to SI.  Files:
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -188,8 +187,3 @@ def load_truck(name: str = "electric", path: str | Path | None = None) -> Diesel
             auxiliaries=section(ElectricAux, d.get("auxiliaries"), "auxiliaries"),
             cell=load_cell(battery.cell), digest=digest(p))
     raise ParameterError(f"{p}: vehicle.powertrain must be 'diesel' or 'electric', got {kind!r}")
-
-
-def replace(obj: Any, **changes: Any) -> Any:
-    """``dataclasses.replace`` re-exported for parameter studies."""
-    return dataclasses.replace(obj, **changes)

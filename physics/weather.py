@@ -68,10 +68,6 @@ class Weather:
                 "wind_mps": _arr(self.wind_mps, n, "wind_mps"),
                 "wind_from_rad": np.radians(_arr(self.wind_from_deg, n, "wind_from_deg"))}
 
-    @property
-    def mean_temp_c(self) -> float:
-        return float(np.mean(self.temp_c))
-
 
 def _check(name: str, value, low: float, high: float, unit: str) -> None:
     a = np.atleast_1d(np.asarray(value, dtype=float))
@@ -89,10 +85,3 @@ def _arr(value, n: int, name: str) -> np.ndarray:
     if a.shape != (n,):
         raise ScenarioError(f"weather {name} has {a.size} values; the route grid has {n} points")
     return a.astype(float)
-
-
-def headwind_component(wind_mps, wind_from_rad, heading_rad):
-    """Wind component against the direction of travel [m/s] (positive = headwind)."""
-    return np.asarray(wind_mps) * np.cos(np.asarray(wind_from_rad) - np.asarray(heading_rad))
-
-

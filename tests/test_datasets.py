@@ -304,6 +304,16 @@ def findings(tmp_path_factory):
 
 
 @pytest.mark.slow
+def test_datasets_every_column_is_in_the_glossary(findings):
+    from dray.datasets.columns import documented
+    from dray.physics.glossary import GLOSSARY
+
+    cols = [c for c in findings[1].columns if c != "energy"]
+    assert [c for c in cols if not documented(c)] == []
+    assert all(GLOSSARY[c].unit and GLOSSARY[c].meaning for c in cols)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("truck", ["electric", "diesel"])
 def test_datasets_finding_winter_above_summer(findings, truck):
     df = findings[1]

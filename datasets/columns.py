@@ -1,0 +1,86 @@
+"""The columns of a dataset, documented in the one glossary (``dray.physics.glossary``).
+
+Every dataset row is a designed trip: its design factors, the statistics of
+its route and weather (computed from the inputs, never from results) and its
+simulated results.  The trip results are the simulator's own trip summary
+variables; the rest are documented here, so that ``dray dataset describe``,
+the docs and the tests read one list.
+"""
+
+from __future__ import annotations
+
+from dray.physics import glossary
+
+glossary.document(
+    "dataset.design",
+    ("run_id", "-", "row number of the trip in the design", "i8"),
+    ("partition", "-", "partition file the trip was written to", "i8"),
+    ("port", "-", "port region the route belongs to (routes and climate only)"),
+    ("route_index", "-", "index of the route among the port's generated routes", "i8"),
+    ("route_id", "-", "identifier of the route (file stem in DIR/routes/<port>/)"),
+    ("direction", "-", "outbound from the port or inbound to it (the same road reversed)"),
+    ("route_file", "-", "the route's GeoJSON, relative to the dataset folder"),
+    ("month", "-", "calendar month of the trip (1-12)", "i8"),
+    ("season", "-", "meteorological season of the month"),
+    ("day_type", "-", "representative day of the month: cold, nominal or hot"),
+    ("day_of_month", "-", "day of the synthetic month the weather is taken from", "i8"),
+    ("representative_temp_k", "K", "root-mean-square absolute temperature of the chosen day over "
+                                   "the route's places (the day that represents the type)"),
+    ("driver", "-", "driver calibration: conservative, calm or aggressive"),
+    ("truck",), ("config",), ("battery_kwh",), ("soc0",), ("payload_kg",), ("gross_mass_kg",))
+glossary.document(
+    "dataset.route",
+    ("route_distance_km", "km", "route length"),
+    ("elevation_gain_m", "m", "sum of the climbs along the route"),
+    ("elevation_loss_m", "m", "sum of the descents along the route"),
+    ("net_elevation_m", "m", "elevation at the end minus at the start"),
+    ("max_elevation_m", "m", "highest elevation of the route"),
+    ("min_elevation_m", "m", "lowest elevation of the route"),
+    ("mean_abs_grade_pct", "%", "distance-weighted mean absolute grade"),
+    ("grade_p95_pct", "%", "absolute grade exceeded on 5 % of the distance"),
+    ("share_uphill_gt2pct", "1", "share of the distance climbing more than 2 %"),
+    ("share_downhill_gt2pct", "1", "share of the distance descending more than 2 %"),
+    ("stops", "-", "stop points (signals, stop signs, gates)", "i8"),
+    ("stops_per_km", "1/km", "stop points per km"),
+    ("stop_dwell_s", "s", "total standstill time at the stop points"),
+    ("limit_drops_per_km", "1/km", "drops of the speed limit per km"),
+    ("mean_limit_kph", "km/h", "distance-weighted mean speed limit"),
+    ("sd_limit_kph", "km/h", "distance-weighted standard deviation of the speed limit"),
+    ("min_limit_kph", "km/h", "lowest speed limit"),
+    ("share_highway", "1", "share of the distance with a limit of 88 km/h (55 mph) or more"),
+    ("free_flow_time_s", "s", "driving time at the speed limits, without stops"),
+    ("kinetic_j_per_kg_per_km", "J/(kg km)", "specific kinetic energy the driver must shed "
+                                             "per km: at every stop, the destination and every "
+                                             "drop of the limit"),
+    ("start_limit_kph", "km/h", "speed limit at the start of the route"))
+glossary.document(
+    "dataset.weather",
+    ("temp_mean_c", "degC", "distance-weighted mean ambient temperature along the route"),
+    ("temp_min_c", "degC", "lowest ambient temperature along the route"),
+    ("temp_max_c", "degC", "highest ambient temperature along the route"),
+    ("temp_start_c", "degC", "ambient temperature at departure (the pack and tyres start "
+                             "soaked to it)"),
+    ("air_density_mean_kgm3", "kg/m^3", "distance-weighted mean air density"),
+    ("wind_mps",),
+    ("headwind_mean_mps", "m/s", "distance-weighted mean wind component against the direction "
+                                 "of travel"))
+glossary.document(
+    "dataset.result",
+    ("distance_km",), ("duration_s",), ("mean_speed_kph",), ("completed",),
+    ("trace_miss_share",), ("stop_time_s",), ("aux_kwh",), ("mean_temp_c",), ("stuck",),
+    ("battery_out_kwh",), ("regen_kwh",), ("battery_net_kwh",), ("kwh_per_100km",),
+    ("final_soc",), ("min_soc",), ("max_cell_temp_c",), ("battery_depleted",), ("recharges",),
+    ("fuel_kg",), ("fuel_l",), ("l_per_100km",), ("fuel_kwh",),
+    ("aux_hvac_kwh", "kWh", "HVAC energy (aux_by_component_kwh.hvac)"),
+    ("aux_air_brake_kwh", "kWh", "air compressor energy (aux_by_component_kwh.air_brake)"),
+    ("aux_rest_kwh", "kWh", "other auxiliary energy (aux_by_component_kwh.rest)"),
+    ("aux_btms_heater_kwh", "kWh", "BTMS heater energy (aux_by_component_kwh.btms_heater)"),
+    ("aux_btms_chiller_kwh", "kWh", "BTMS chiller energy (aux_by_component_kwh.btms_chiller)"))
+
+GROUPS = ("dataset.design", "dataset.route", "dataset.weather", "dataset.result")
+RESULT_COLUMNS: tuple[str, ...] = tuple(glossary.record_fields("dataset.result"))
+
+
+def documented(column: str) -> bool:
+    """Is ``column`` a documented dataset column?"""
+    return any(column in glossary.record_fields(g) for g in GROUPS)
