@@ -97,21 +97,10 @@ def _step(p, s, tab, led, g):
     filt = amt.filter_gain(gp, dt)
     gs.pedal_filtered += (ds.accel_pedal - gs.pedal_filtered) * filt
     # ---------------------------------------------------------------- motion
-    v_new, f_fric, held = motion.advance(v, dt, m_eq, f_trac, f_eb, f_fric, f_road)
-    if held:
-        f_trac = 0.0
-        f_eb = 0.0
-        f_fric = 0.0
-        if motion.held_at_rest(mp, ms, ds.target_speed_mps, dt):
-            return END, 0.0, 0.0
-    else:
-        ms.stuck_for_s = 0.0
-    v_mid = 0.5 * (v + v_new)
-    s_new, v_new, v_mid, f_fric = motion.arrive(mp, ms, ds, ms.position_m + v_mid * dt, v_new,
-                                                v_mid, f_fric, m_eq, g)
-    ms.traction_force_n = f_trac
-    ms.friction_force_n = f_fric
-    ms.brake_force_n = f_eb + f_fric
+    stuck, (f_trac, f_eb, f_fric), s_new, v_new, v_mid = motion.move(
+        mp, ms, ds, m_eq, (f_trac, f_eb, f_fric), f_road, g)
+    if stuck:
+        return END, 0.0, 0.0
     # ---------------------------------------------------------------- engine (mid-step), fuel
     w_in_mid = v_mid / r_w * lam
     t_cl, w_e = engine.operating_point(ep, es, f_trac, f_eb, w_in_mid, lam, eta, r_w)
@@ -158,9 +147,7 @@ def _trip(b, P, G, T, S, L, H):
             motion.record(H.amt, b, k, s[4])
             motion.record(H.engine, b, k, s[5])
             motion.record(H.diesel_aux, b, k, s[6])
-        if not mp.trace_mode and not ms.dwelling:
-            driver.integrate(p[3], s[3], mp.full_pedal, mp.dt_s)
-        motion.commit(mp, ms, led, s_new, v_new)
+        motion.end_step(mp, ms, led, p[3], s[3], s_new, v_new)
     motion.finish(mp, ms, led, p[1], g)
 
 

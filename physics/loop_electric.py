@@ -88,21 +88,10 @@ def _step(p, s, tab, led, g):
     f_trac, f_regen, f_fric = motion.pedals(dp, ds, mp, rp.mass_kg, f_req, f_trac_max,
                                             f_regen_max, f_shift)
     # ---------------------------------------------------------------- motion
-    v_new, f_fric, held = motion.advance(v, dt, m_eq, f_trac, f_regen, f_fric, f_road)
-    if held:
-        f_trac = 0.0
-        f_regen = 0.0
-        f_fric = 0.0
-        if motion.held_at_rest(mp, ms, ds.target_speed_mps, dt):
-            return END, 0.0, 0.0
-    else:
-        ms.stuck_for_s = 0.0
-    v_mid = 0.5 * (v + v_new)
-    s_new, v_new, v_mid, f_fric = motion.arrive(mp, ms, ds, ms.position_m + v_mid * dt, v_new,
-                                                v_mid, f_fric, m_eq, g)
-    ms.traction_force_n = f_trac
-    ms.friction_force_n = f_fric
-    ms.brake_force_n = f_regen + f_fric
+    stuck, (f_trac, f_regen, f_fric), s_new, v_new, v_mid = motion.move(
+        mp, ms, ds, m_eq, (f_trac, f_regen, f_fric), f_road, g)
+    if stuck:
+        return END, 0.0, 0.0
     # ---------------------------------------------------------------- machine, battery, thermal
     p_mech, p_loss = electric.machine_power(ep, tab, es, f_trac, f_regen, v_mid, r_w)
     battery.deliver(bp, bs, led, p_mech + p_loss + p_aux, ms.ambient_temp_k, hs.heat_to_pack_w,
@@ -151,9 +140,7 @@ def _trip(b, P, G, T, S, L, H):
             motion.record(H.battery, b, k, s[5])
             motion.record(H.btms, b, k, s[6])
             motion.record(H.electric_aux, b, k, s[7])
-        if not mp.trace_mode and not ms.dwelling:
-            driver.integrate(p[3], s[3], mp.full_pedal, mp.dt_s)
-        motion.commit(mp, ms, led, s_new, v_new)
+        motion.end_step(mp, ms, led, p[3], s[3], s_new, v_new)
     motion.finish(mp, ms, led, p[1], g)
 
 

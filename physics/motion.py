@@ -27,6 +27,7 @@ from collections import namedtuple
 from dataclasses import dataclass
 
 from ._jit import jit, jit_inline
+from .driver import integrate
 from .interp import grid_index, lerp
 
 # Route and weather on the route grid, one row per scenario (float arrays [n_scenarios, n_max]).
@@ -149,6 +150,35 @@ def advance(v, dt, m_eq, f_trac, f_elec, f_fric, f_res):
     return v_new, f_fric, False
 
 
+@jit_inline
+def move(mp, ms, dst, m_eq, forces, f_road, g):
+    """Advance speed and position under ``forces`` = (traction, electric/engine brake,
+    friction brake) [N] and the road load ``f_road``; come to rest at stops.
+
+    Returns (stuck, forces applied, position, speed and mid-step speed at the
+    step's end); a truck held at rest applies no force.
+    """
+    dt = mp.dt_s
+    v = ms.speed_mps
+    f_trac, f_elec, f_fric = forces
+    v_new, f_fric, held = advance(v, dt, m_eq, f_trac, f_elec, f_fric, f_road)
+    if held:
+        f_trac = 0.0
+        f_elec = 0.0
+        f_fric = 0.0
+        if held_at_rest(mp, ms, dst.target_speed_mps, dt):
+            return True, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0
+    else:
+        ms.stuck_for_s = 0.0
+    v_mid = 0.5 * (v + v_new)
+    s_new, v_new, v_mid, f_fric = arrive(mp, ms, dst, ms.position_m + v_mid * dt, v_new, v_mid,
+                                         f_fric, m_eq, g)
+    ms.traction_force_n = f_trac
+    ms.friction_force_n = f_fric
+    ms.brake_force_n = f_elec + f_fric
+    return False, (f_trac, f_elec, f_fric), s_new, v_new, v_mid
+
+
 @jit
 def held_at_rest(mp, ms, target_speed, dt):
     """Count time at rest while asked to move; True when the truck is stuck (trip ends)."""
@@ -197,6 +227,14 @@ def book_road(led, mp, ms, dst, f_res, v_new, v_mid, m_eq):
     led.inertial_j += 0.5 * m_eq * (v_new * v_new - v * v)
     if dst.accel_pedal >= mp.full_pedal and v_new < dst.target_speed_mps - mp.miss_speed_mps:
         led.miss_time_s += dt
+
+
+@jit
+def end_step(mp, ms, led, dp, dst, s_new, v_new):
+    """End of the step: the driver's integral (not while dwelling), then :func:`commit`."""
+    if not mp.trace_mode and not ms.dwelling:
+        integrate(dp, dst, mp.full_pedal, mp.dt_s)
+    commit(mp, ms, led, s_new, v_new)
 
 
 @jit
