@@ -32,6 +32,7 @@ Air-brake compressor duty rises from the nominal 5 % at 20 degC to 12 % at
 from __future__ import annotations
 
 from ._jit import jit
+from .sourced import increasing, same_len
 
 
 @jit
@@ -58,3 +59,13 @@ def duty_for_average(p_avg, p_on):
         return 0.0
     d = p_avg / p_on
     return 1.0 if d > 1.0 else (0.0 if d < 0.0 else d)
+
+
+def check_temperature_curves(where: str, aux) -> None:
+    """Validate an [auxiliaries] section's HVAC load and air-brake duty curves over temperature."""
+    increasing(where, "hvac_load_temp_degc", aux.hvac_load_temp_degc)
+    same_len(where, "hvac_load_temp_degc", aux.hvac_load_temp_degc, "hvac_load_kw",
+             aux.hvac_load_kw)
+    increasing(where, "air_brake_duty_temp_degc", aux.air_brake_duty_temp_degc)
+    same_len(where, "air_brake_duty_temp_degc", aux.air_brake_duty_temp_degc,
+             "air_brake_duty", aux.air_brake_duty)

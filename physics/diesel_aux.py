@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import jit, jit_inline
-from .auxiliaries import duty_for_average, duty_on
+from .auxiliaries import check_temperature_curves, duty_for_average, duty_on
 from .interp import interp1
 from .sourced import Array, increasing, same_len
 
@@ -111,12 +111,7 @@ class DieselAux:
         for n in ("engine_fan_kw", "hvac_kw", "air_brake_kw", "power_steering_kw",
                   "coolant_pump_kw", "oil_pump_kw"):
             same_len(where, "speed_axis_rpm", self.speed_axis_rpm, n, getattr(self, n))
-        increasing(where, "hvac_load_temp_degc", self.hvac_load_temp_degc)
-        same_len(where, "hvac_load_temp_degc", self.hvac_load_temp_degc, "hvac_load_kw",
-                 self.hvac_load_kw)
-        increasing(where, "air_brake_duty_temp_degc", self.air_brake_duty_temp_degc)
-        same_len(where, "air_brake_duty_temp_degc", self.air_brake_duty_temp_degc,
-                 "air_brake_duty", self.air_brake_duty)
+        check_temperature_curves(where, self)
 
 
 def pack(a: DieselAux) -> dict:

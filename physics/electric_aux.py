@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import jit, jit_inline
-from .auxiliaries import duty_for_average, duty_on
+from .auxiliaries import check_temperature_curves, duty_for_average, duty_on
 from .interp import interp1
-from .sourced import Array, increasing, same_len
+from .sourced import Array
 
 AuxTables = namedtuple("AuxTables", "hvac_temp_c hvac_kw air_brake_temp_c air_brake_duty")
 
@@ -96,12 +96,7 @@ class ElectricAux:
     electrical_kw: float
 
     def _validate(self, where: str) -> None:
-        increasing(where, "hvac_load_temp_degc", self.hvac_load_temp_degc)
-        same_len(where, "hvac_load_temp_degc", self.hvac_load_temp_degc, "hvac_load_kw",
-                 self.hvac_load_kw)
-        increasing(where, "air_brake_duty_temp_degc", self.air_brake_duty_temp_degc)
-        same_len(where, "air_brake_duty_temp_degc", self.air_brake_duty_temp_degc,
-                 "air_brake_duty", self.air_brake_duty)
+        check_temperature_curves(where, self)
 
 
 def pack(a: ElectricAux) -> dict:
