@@ -1,9 +1,8 @@
 """Duty-cycle auxiliary loads (Gao et al. 2014): the switching shared by both trucks.
 
-Z. Gao, T. LaClair, C. S. Daw, D. E. Smith, O. Franzese, "Fuel consumption
-and cost savings of Class 8 heavy-duty trucks powered by natural gas",
-Transportation Research Record 2014 (the duty-cycle auxiliary model: each
-item's power, period and duty).  The truck-specific loads are the components
+Z. Gao et al. (Oak Ridge National Laboratory), 2014: the duty-cycle model of
+Class-8 truck auxiliaries (each item's power, period and duty) that the
+truck files cite as "Gao et al. 2014".  The truck-specific loads are the components
 ``dray.physics.electric_aux`` and ``dray.physics.diesel_aux``.
 
 Each auxiliary switches on for ``duty * period`` seconds of every period

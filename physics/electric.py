@@ -23,9 +23,9 @@ braking; each shift interrupts torque for ``shift_time_s``.
 
 Parameters: the truck file's [motor] and [gearbox] (record
 ``electric.params``, tables :class:`DriveTables`); state ``electric.state``.
-References: J. Larminie and J. Lowry, *Electric Vehicle Technology Explained*
-(2012), ch. 7 (loss model); P. H. Mellor et al., IEE Proc. B 138 (1991)
-(loss separation); the drayage study's e-axle layout (2 x 250 kW).
+References: J. Larminie and J. Lowry, *Electric Vehicle Technology Explained*,
+2nd ed. (2012), the loss separation into copper, iron, windage and constant
+losses; the drayage study's e-axle layout (2 x 250 kW).
 """
 
 from __future__ import annotations

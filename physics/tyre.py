@@ -1,10 +1,10 @@
 """Tyre component: thermally transient rolling resistance of heavy-truck tyres.
 
-After Hyttinen et al. (climate-tunnel measurements of heavy-truck tyres at
--30..+25 degC; J. Hyttinen, M. Ussner, R. Osterlof, J. Jerrelind, L. Drugge,
-"Truck tire transient rolling resistance and temperature at varying
-vehicle velocities", Tire Science and Technology 2023, and the 2022 model
-paper of the same group)::
+After Hyttinen et al.'s climate-wind-tunnel measurements of a heavy-truck
+tyre at -30..+25 degC (J. Hyttinen, M. Ussner, R. Osterlof, J. Jerrelind,
+L. Drugge, International Journal of Automotive Technology 23(6), 1651-1661,
+2022, doi:10.1007/s12239-022-0143-6: rolling resistance follows the tyre
+shoulder temperature) and the group's transient model form::
 
     Crr     = Crr_h + (Crr_0 - Crr_h) exp(-(T_tyre + dT(v)) / lambda)        (T in degC)
     dT(v)   = T_h + (T_0 - T_h) (2 - 2 / (1 + exp(-v / alpha_v)))
