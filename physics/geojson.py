@@ -17,16 +17,28 @@ import numpy as np
 from .errors import DrayWarning, RouteError
 from .route import (
     DEFAULT_DS_M,
-    DEFAULT_LIMIT_FALLBACK_MPH,
-    DEFAULT_LIMIT_MPH,
     DEFAULT_SMOOTH_M,
     KPH,
     MPH,
-    STOP_DWELL_S,
     Route,
     build_route,
     geodesic_segments,
 )
+from .sourced import DATA, known_sections, read_toml, values
+
+
+def _defaults() -> tuple[dict[str, float], dict[str, float]]:
+    """Speed limits by road class [mph] and dwell by stop kind [s] (route_defaults.toml)."""
+    p = DATA / "route_defaults.toml"
+    d = read_toml(p)
+    known_sections(d, ["speed_limit_mph", "stop_dwell_s"], str(p))
+    return values(d.get("speed_limit_mph"), "speed_limit_mph"), values(d.get("stop_dwell_s"),
+                                                                       "stop_dwell_s")
+
+
+_LIMIT_MPH, STOP_DWELL_S = _defaults()
+DEFAULT_LIMIT_FALLBACK_MPH = _LIMIT_MPH.pop("fallback")
+DEFAULT_LIMIT_MPH = _LIMIT_MPH
 
 
 # --------------------------------------------------------------------------- speed limits
@@ -163,8 +175,11 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         lim[missing] = defaults
         frac = float(np.sum(np.diff(dist)[missing[:-1]]) / max(dist[-1], 1e-9))
         warnings.warn(f"route '{name}': no speed limit on {frac * 100:.0f} % of the distance; "
-                      f"assumed defaults by road type (motorway 65 mph, primary 45 mph, "
-                      f"residential 25 mph, otherwise {DEFAULT_LIMIT_FALLBACK_MPH:g} mph)",
+                      f"assumed defaults by road type (motorway "
+                      f"{DEFAULT_LIMIT_MPH['motorway']:g} mph, primary "
+                      f"{DEFAULT_LIMIT_MPH['primary']:g} mph, residential "
+                      f"{DEFAULT_LIMIT_MPH['residential']:g} mph, otherwise "
+                      f"{DEFAULT_LIMIT_FALLBACK_MPH:g} mph)",
                       DrayWarning, stacklevel=2)
     stops = []
     for pt, props in points:

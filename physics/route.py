@@ -30,15 +30,6 @@ DEFAULT_DS_M = 10.0
 DEFAULT_SMOOTH_M = 200.0
 SPIKE_WARN_M = 15.0
 
-# Default speed limits by context (OSM ``highway`` tag), typical US posted limits.
-DEFAULT_LIMIT_MPH = {
-    "motorway": 65.0, "trunk": 55.0, "primary": 45.0, "secondary": 40.0, "tertiary": 35.0,
-    "residential": 25.0, "service": 15.0, "unclassified": 35.0, "port": 15.0,
-}
-DEFAULT_LIMIT_FALLBACK_MPH = 45.0
-
-STOP_DWELL_S = {"signal": 30.0, "stop_sign": 3.0, "gate": 120.0, "stop": 20.0}
-
 # WGS84
 _A = 6378137.0
 _F = 1.0 / 298.257223563

@@ -66,6 +66,14 @@ def section(cls: type, data: Any, where: str) -> Any:
     return obj
 
 
+def values(data: Any, where: str) -> dict[str, float]:
+    """A section whose keys are names (not a fixed dataclass): each sourced leaf as a float."""
+    if not isinstance(data, dict) or not data:
+        raise ParameterError(f"missing section [{where}]")
+    return {k: _convert(_unwrap(k, leaf, where), "float", f"{where}.{k}")
+            for k, leaf in data.items()}
+
+
 def _convert(raw: Any, typ: Any, where: str) -> Any:
     t = str(typ)
     try:

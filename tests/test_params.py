@@ -11,6 +11,8 @@ from dray.physics import ParameterError, load_cell, load_road_load, load_truck, 
 from dray.physics.errors import ScenarioError
 from dray.physics.params import DATA
 
+PARAMETER_FILES = sorted(str(p.relative_to(DATA)) for p in Path(str(DATA)).rglob("*.toml"))
+
 
 def _leaves(d, path=""):
     for k, v in d.items():
@@ -20,8 +22,13 @@ def _leaves(d, path=""):
             yield f"{path}{k}", v
 
 
-@pytest.mark.parametrize("rel", ["road_load.toml", "drivers.toml", "trucks/diesel_tractor.toml",
-                                 "trucks/electric_tractor.toml", "cells/lg_inr21700_m50t.toml"])
+def test_params_the_parameter_files_are_all_checked():
+    assert {"road_load.toml", "drivers.toml", "motion.toml", "route_defaults.toml",
+            "trucks/diesel_tractor.toml", "trucks/electric_tractor.toml",
+            "cells/lg_inr21700_m50t.toml"} <= set(PARAMETER_FILES)
+
+
+@pytest.mark.parametrize("rel", PARAMETER_FILES)
 def test_params_every_value_cites_a_source(rel):
     data = tomllib.loads((DATA / rel).read_text())
     leaves = list(_leaves(data))
