@@ -102,6 +102,7 @@ nav:
       - Overview: model/index.md
       - Equations: model/equations.md
       - Components (code): model/components.md
+      - Extending the simulator: model/extending.md
       - From simulations to surrogates: model/pipeline.md
       - References: model/references.md
   # generated: one page per parameter file (docs/hooks.py fills this section)
