@@ -5,6 +5,14 @@ Component functions are scalar and written so numba can compile them
 callable from Python with plain floats for tests and exploration; functions
 that read or write records take numpy record arrays' elements.
 
+numba is imported only when compiled code is first needed: ``jit`` defers
+each function (a stand-in that compiles on its first call), and
+:func:`compiled` -- called by the step loops and by any deferred function's
+first call -- imports numba, makes every dispatcher and puts it in place of
+its stand-in in the ``dray.physics`` modules, so that compiled callers see
+dispatchers.  Reading routes, parameter files and the glossary, and the
+surrogate's predict path, therefore never import numba.
+
 Compiled code is cached on disk.  numba invalidates a cached function only
 when its *own* file changes, not when a component it inlines from another
 file does, so the cache lives in a folder named after a hash of the physics
@@ -15,15 +23,17 @@ to them gets a fresh cache.  The folder is
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import sys
 from pathlib import Path
 
-import numba
-from numba import njit as _njit
+_PENDING: list[_Deferred] = []
+_READY = False
 
 
-def _source_hash() -> str:
+def _source_hash(numba_version: str) -> str:
     """Hash of every physics module with compiled code (and of the glossary, which shapes
     the records)."""
     h = hashlib.sha256()
@@ -33,23 +43,66 @@ def _source_hash() -> str:
             continue
         h.update(f.name.encode())
         h.update(text)
-    h.update(numba.__version__.encode())
+    h.update(numba_version.encode())
     return h.hexdigest()[:12]
 
 
-def _cache_dir() -> str:
+def _cache_dir(numba_version: str) -> str:
     base = os.environ.get("NUMBA_CACHE_DIR")
     if base:
-        return str(Path(base) / f"dray-{_source_hash()}")
+        return str(Path(base) / f"dray-{_source_hash(numba_version)}")
     root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return str(root / "dray" / f"numba-{_source_hash()}")
+    return str(root / "dray" / f"numba-{_source_hash(numba_version)}")
 
 
-numba.config.CACHE_DIR = _cache_dir()
+class _Deferred:
+    """Stands in for a function's numba dispatcher until :func:`compiled` makes it."""
+
+    def __init__(self, fn, options: dict):
+        functools.update_wrapper(self, fn)
+        self.py_func = fn
+        self.options = options
+        self.dispatcher = None
+
+    def __call__(self, *args, **kwargs):
+        compiled()
+        return self.dispatcher(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"<deferred compiled function {self.__module__}.{self.__qualname__}>"
+
+
+def compiled() -> None:
+    """Import numba (once), make every deferred function's dispatcher and put it in place."""
+    global _READY
+    if _READY:
+        return
+    import numba
+
+    numba.config.CACHE_DIR = _cache_dir(numba.__version__)
+    for d in _PENDING:
+        d.dispatcher = numba.njit(**d.options)(d.py_func)
+    for name, mod in list(sys.modules.items()):
+        if mod is not None and (name == "dray.physics" or name.startswith("dray.physics.")):
+            for key, value in list(vars(mod).items()):
+                if isinstance(value, _Deferred):
+                    setattr(mod, key, value.dispatcher)
+    _READY = True
+
+
+def _defer(fn, options: dict):
+    if _READY:
+        import numba
+
+        return numba.njit(**options)(fn)
+    d = _Deferred(fn, options)
+    _PENDING.append(d)
+    return d
 
 
 def jit(fn):
-    return _njit(cache=True, nogil=True)(fn)
+    """Compile ``fn`` with numba (nopython, cached, no GIL) when compiled code is first needed."""
+    return _defer(fn, {"cache": True, "nogil": True})
 
 
 def jit_inline(fn):
@@ -59,4 +112,4 @@ def jit_inline(fn):
     grid): a call boundary would count references to every array of the tuple
     on each call, which costs more than the function's own work in the step loop.
     """
-    return _njit(cache=True, nogil=True, inline="always")(fn)
+    return _defer(fn, {"cache": True, "nogil": True, "inline": "always"})

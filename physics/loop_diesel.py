@@ -19,7 +19,7 @@ from collections import namedtuple
 from numba import njit, prange
 
 from . import (
-    _jit,  # noqa: F401  (chooses the compiled-code cache folder first)
+    _jit,
     amt,
     diesel_aux,
     driver,
@@ -29,6 +29,8 @@ from . import (
     tyre,
 )
 from ._jit import jit_inline
+
+_jit.compiled()  # numba and the components' dispatchers before this loop is compiled
 
 COMPONENTS = ("motion", "road", "tyre", "driver", "amt", "engine", "diesel_aux")
 Params = namedtuple("Params", COMPONENTS)

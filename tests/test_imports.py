@@ -1,0 +1,42 @@
+"""The predict path and the readers do not pay for the simulator or the training stack."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import ROOT
+
+HEAVY = ("numba", "torch", "lightgbm", "sklearn", "matplotlib")
+
+
+def _loaded_after(code: str) -> list[str]:
+    probe = (f"import sys\n{code}\n"
+             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True, timeout=120, cwd=ROOT)
+    return [m for m in out.stdout.strip().split(",") if m]
+
+
+@pytest.mark.parametrize("code", [
+    "import dray",
+    "import dray.surrogate.predict, dray.surrogate.service, dray.cli.main",
+    "from dray.physics import read_geojson, load_truck, make_vehicle, Weather\n"
+    "r = read_geojson('examples/savannah_port_to_i16_warehouse.geojson')\n"
+    "v = make_vehicle('electric', payload_kg=12000)",
+    "import dray\n"
+    "dray.predict('examples/savannah_port_to_i16_warehouse.geojson', payload_kg=12000)",
+])
+def test_predict_path_imports_neither_numba_nor_the_training_stack(code):
+    assert _loaded_after(code) == []
+
+
+def test_simulating_compiles_and_deferred_functions_work_from_python():
+    code = ("from dray.physics import simulate, make_vehicle, flat_route, Weather, tyre\n"
+            "c = tyre.crr_transient(300.0, 20.0, 0.008, 0.005, 30.0, 0.0, -15.0, 10.0)\n"
+            "assert 0.005 < c < 0.008\n"
+            "res = simulate(make_vehicle('diesel'), flat_route(2000, 20.0), Weather())\n"
+            "assert res.completed\n")
+    assert "numba" in _loaded_after(code)
