@@ -92,6 +92,10 @@ def parse_payload_dist(text: str):
     if kind not in shapes or args is None or len(args) != shapes[kind]:
         raise DrayUsageError(f"--payload-dist '{text}': expected uniform:LO:HI, normal:MEAN:SD, "
                              "fixed:KG or mix:SHARE_EMPTY:LO:HI (kg)")
+    bad = [a for a in args if not np.isfinite(a)]
+    if bad:
+        raise DrayUsageError(f"--payload-dist '{text}': {bad[0]:g} is not a finite number; "
+                             "every parameter must be finite (kg, share 0..1)")
     if kind == "uniform" and not 0 <= args[0] <= args[1]:
         raise DrayUsageError(f"--payload-dist '{text}': need 0 <= LO <= HI")
     if kind == "normal" and args[1] < 0:

@@ -129,6 +129,17 @@ def test_fleet_bad_input_is_one_line_error(args, match):
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
+@pytest.mark.parametrize("text", ["normal:nan:5", "fixed:nan", "uniform:0:inf", "mix:0.2:0:nan",
+                                  "normal:9000:inf", "fixed:-inf"])
+def test_fleet_payload_distribution_refuses_nan_and_inf(text):
+    """Issue 10: NaN parameters gave every trip NaN energy and a fleet total of 0."""
+    from dray.physics.errors import DrayUsageError
+    from dray.surrogate.fleet import parse_payload_dist
+
+    with pytest.raises(DrayUsageError, match="--payload-dist .*finite"):
+        parse_payload_dist(text)
+
+
 def test_fleet_refuses_a_non_empty_out_folder(tmp_path):
     (tmp_path / "keep.txt").write_text("x")
     r = run_dray("fleet", "--trucks", "1", "--out", str(tmp_path))
