@@ -110,6 +110,9 @@ class LookupTable:
 
 
 N_ROUTES = 8  # typical routes per distance (route indices 0..7 of the port's generator)
+# typical routes kept in memory: 8 distances' worth, about 2 MB a route at 500 km (a service
+# asked for many distinct distances must not grow without bound; issue 10)
+TYPICAL_ROUTES_CACHED = 8 * N_ROUTES
 
 
 def typical_wind(port) -> tuple[float, float]:
@@ -120,7 +123,7 @@ def typical_wind(port) -> tuple[float, float]:
     return float(v.mean()), round(deg, 1)
 
 
-@lru_cache(maxsize=4096)
+@lru_cache(maxsize=TYPICAL_ROUTES_CACHED)
 def _typical_route(port_name: str, index: int, distance_km: float, direction: str):
     from dray.datasets.ports import load_port
     from dray.datasets.routes import RouteSpec, route_geojson, to_route

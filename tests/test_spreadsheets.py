@@ -248,3 +248,18 @@ def test_service_workbook_returns_the_service_number(libreoffice, lookup_book, t
             assert resp.status == 200
             assert row[5]["value"] == float(resp.read().decode())
             assert row[5]["value"] > 0
+
+
+def test_typical_route_cache_is_bounded():
+    """Issue 10: GET /v1/energy with many distinct distances grew a worker without bound
+    (~12 MB per distance); the typical routes in memory are now bounded."""
+    from dray.surrogate.lookup import TYPICAL_ROUTES_CACHED, _typical_route
+
+    _typical_route.cache_clear()
+    assert TYPICAL_ROUTES_CACHED <= 64
+    for d in np.linspace(5.0, 20.0, TYPICAL_ROUTES_CACHED // 2 + 10):
+        for i in range(2):
+            _typical_route("savannah", i, float(d), "outbound")
+    info = _typical_route.cache_info()
+    assert info.misses == TYPICAL_ROUTES_CACHED + 20
+    assert info.currsize == info.maxsize == TYPICAL_ROUTES_CACHED
