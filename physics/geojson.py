@@ -19,6 +19,8 @@ from .route import (
     DEFAULT_DS_M,
     DEFAULT_SMOOTH_M,
     KPH,
+    MAX_ROUTE_M,
+    MAX_VERTICES,
     MPH,
     Route,
     build_route,
@@ -133,6 +135,10 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         _collect(obj, {}, segments, points, name)
     if not segments:
         raise RouteError(f"route '{name}' has no LineString or MultiLineString geometry")
+    n_vertices = sum(c.shape[0] for c, _ in segments)
+    if n_vertices > MAX_VERTICES:
+        raise RouteError(f"route '{name}': {n_vertices:,} positions; the valid range is up to "
+                         f"{MAX_VERTICES:,} per route")
     coords_l, limits, contexts, has_ele = [], [], [], []
     for coords, props in segments:
         where = f"route '{name}' feature {len(coords_l)}"
@@ -167,6 +173,9 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         raise RouteError(f"route '{name}' has fewer than 2 distinct points")
     seg, head = geodesic_segments(ll[:, 0], ll[:, 1])
     dist = np.concatenate([[0.0], np.cumsum(seg)])
+    if dist[-1] > MAX_ROUTE_M:  # before the stops and the grid are built
+        raise RouteError(f"route '{name}' is {dist[-1] / 1e3:,.0f} km long; the valid range is "
+                         f"up to {MAX_ROUTE_M / 1e3:,.0f} km (one trip)")
     heading = np.append(head, head[-1])
     missing = ~np.isfinite(lim)
     if np.any(missing):
@@ -205,13 +214,20 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
 def _coords(raw: Any, where: str) -> np.ndarray:
     if not isinstance(raw, list) or len(raw) == 0:
         raise RouteError(f"{where}: coordinates must be a non-empty array")
+    if len(raw) > MAX_VERTICES:
+        raise RouteError(f"{where}: {len(raw):,} positions; the valid range is up to "
+                         f"{MAX_VERTICES:,} per route")
     rows = []
     for k, c in enumerate(raw):
         if (not isinstance(c, list) or len(c) < 2 or len(c) > 4
                 or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in c)):
             raise RouteError(f"{where}: position {k} = {c!r} is not [lon, lat] or "
                              "[lon, lat, elevation_m]")
-        rows.append([float(x) for x in c[:3]])
+        try:
+            rows.append([float(x) for x in c[:3]])
+        except OverflowError:
+            raise RouteError(f"{where}: position {k} has a number too large for a coordinate "
+                             "(lon -180..180, lat -90..90, elevation -500..9000 m)") from None
     if len({len(r) for r in rows}) != 1:
         raise RouteError(f"{where}: positions mix 2 and 3 coordinates")
     a = np.array(rows)

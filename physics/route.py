@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ._jit import jit
-from .errors import DrayWarning, RouteError
+from .errors import DrayWarning, RouteError, check_range
 
 MPH = 0.44704  # m/s per mph
 KPH = 1.0 / 3.6
@@ -29,6 +29,12 @@ GRADE_LIMIT = 0.30  # |grade| beyond this after smoothing is not a road (physics
 DEFAULT_DS_M = 10.0
 DEFAULT_SMOOTH_M = 200.0
 SPIKE_WARN_M = 15.0
+# A route longer than this is not one truck trip: the federal hours-of-service limit is
+# 11 h of driving per shift (49 CFR 395.3), about 1,250 km at 70 mph.  Bounding it (and the
+# grid) before any allocation keeps one request or file from taking seconds and gigabytes.
+MAX_ROUTE_M = 1_500_000.0
+DS_RANGE_M = (1.0, 100.0)  # resampling step of the route grid
+MAX_VERTICES = 1_000_000  # vertices of a route file (GeoJSON, GraphHopper)
 
 # WGS84
 _A = 6378137.0
@@ -166,6 +172,10 @@ def build_route(distance_m, elevation_m, speed_limit_mps, heading_rad=None, stop
         raise RouteError(f"route '{name}' needs at least 2 points, got {d.size}")
     if not (np.all(np.isfinite(d)) and np.all(np.isfinite(z)) and np.all(np.isfinite(vl))):
         raise RouteError(f"route '{name}' contains NaN or infinite distance, elevation or limit")
+    check_range("route grid step", ds_m, *DS_RANGE_M, "m", error=RouteError)
+    if d[-1] - d[0] > MAX_ROUTE_M:
+        raise RouteError(f"route '{name}' is {(d[-1] - d[0]) / 1e3:,.0f} km long; the valid range "
+                         f"is up to {MAX_ROUTE_M / 1e3:,.0f} km (one trip)")
     keep = np.concatenate([[True], np.diff(d) > 1e-6])
     d, z, vl = d[keep], z[keep], vl[keep]
     hd = None if heading_rad is None else np.asarray(heading_rad, float)[keep]

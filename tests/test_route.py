@@ -11,7 +11,7 @@ import pytest
 
 from dray.physics import DrayWarning, RouteError, parse_geojson, read_cycle, read_geojson
 from dray.physics.geojson import parse_speed
-from dray.physics.route import braking_envelope, geodesic_segments
+from dray.physics.route import braking_envelope, build_route, geodesic_segments
 
 from .conftest import EXAMPLES, cycle_files
 
@@ -165,3 +165,36 @@ def test_route_smoothing_equals_scipy_gaussian_filter():
     for ds, win in ((10.0, 200.0), (10.0, 300.0), (25.0, 100.0)):
         ref = gaussian_filter1d(z, win / 4 / ds, mode="nearest")
         assert np.allclose(smooth_elevation(z, ds, win), ref, rtol=0, atol=1e-9)
+
+
+def test_route_far_apart_points_are_refused_before_any_allocation():
+    """Issue 10: a zig-zag of 3,000 points 1 deg apart (~270,000 km, a 55 kB body) took
+    seconds and gigabytes and gave an absurd answer; now a RouteError naming the limit."""
+    import time
+    import tracemalloc
+
+    from dray.physics.route import MAX_ROUTE_M
+
+    coords = [[-81.0 + (k % 2), 32.0 + (k % 3) * 0.5, 10.0] for k in range(3000)]
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with pytest.raises(RouteError, match=r"km long; the valid range is up to 1,500 km"):
+        parse_geojson({"type": "LineString", "coordinates": coords})
+    elapsed = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 50e6 and elapsed < 5.0
+    assert MAX_ROUTE_M == 1_500_000.0
+
+
+def test_route_grid_step_and_huge_numbers_are_clear_errors():
+    line = {"type": "Feature", "properties": {"speed_limit_mph": 35},
+            "geometry": {"type": "LineString", "coordinates": [[-81.0, 32.0, 5.0],
+                                                               [-81.01, 32.01, 5.0]]}}
+    with pytest.raises(RouteError, match=r"route grid step = 0\.001 m is outside the valid range"):
+        parse_geojson(line, ds_m=0.001)
+    huge = {"type": "LineString", "coordinates": [[10 ** 400, 32.0, 5.0], [-81.01, 32.01, 5.0]]}
+    with pytest.raises(RouteError, match="too large for a coordinate"):
+        parse_geojson(huge)
+    with pytest.raises(RouteError, match="km long"):
+        build_route([0.0, 2_000_000.0], [0.0, 0.0], [20.0, 20.0])

@@ -92,6 +92,11 @@ def test_service_energy_as_bare_number(server):
     ({"trips": [{"truck": "electric", "model": "nope", "features": {}}]}, 404, b"unknown model"),
     ({"trips": []}, 422, b"trips"),
     ({"trips": [{"truck": "electric", "route": "/etc/passwd"}]}, 422, b"route"),
+    # issue 10: 3,000 points 1 deg apart (~270,000 km) took seconds and gigabytes
+    ({"trips": [{"truck": "electric", "route": {
+        "type": "LineString",
+        "coordinates": [[-81.0 + (k % 2), 32.0 + (k % 3) * 0.5, 10.0] for k in range(3000)]}}]},
+     422, b"km long; the valid range is up to 1,500 km"),
 ])
 def test_service_bad_requests_are_4xx_and_server_keeps_serving(server, body, status, match):
     st, data = _post(server, "/v1/predict", body)
