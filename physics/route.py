@@ -34,6 +34,7 @@ SPIKE_WARN_M = 15.0
 # grid) before any allocation keeps one request or file from taking seconds and gigabytes.
 MAX_ROUTE_M = 1_500_000.0
 DS_RANGE_M = (1.0, 100.0)  # resampling step of the route grid
+CYCLE_DT_RANGE_S = (0.01, 60.0)  # sample interval of a drive cycle (published cycles: 0.1-1 s)
 MAX_VERTICES = 1_000_000  # vertices of a route file (GeoJSON, GraphHopper)
 
 # WGS84
@@ -278,6 +279,8 @@ def make_cycle(time_s, speed_mps, grade=None, *, name: str = "cycle",
     dts = np.diff(ts)
     if np.any(dts <= 0) or np.ptp(dts) > 1e-6 * max(dts.mean(), 1.0):
         raise RouteError(f"drive cycle '{name}': time must increase in uniform steps")
+    check_range(f"drive cycle '{name}': time step", float(dts.mean()), *CYCLE_DT_RANGE_S, "s",
+                error=RouteError)
     if np.any(vs < 0) or np.any(vs > 60):
         k = int(np.argmax((vs < 0) | (vs > 60)))
         raise RouteError(f"drive cycle '{name}': speed {vs[k]:g} m/s at row {k} outside 0..60 m/s")
@@ -285,6 +288,10 @@ def make_cycle(time_s, speed_mps, grade=None, *, name: str = "cycle",
         k = int(np.argmax(np.abs(gs)))
         raise RouteError(f"drive cycle '{name}': grade {gs[k] * 100:.1f} % at row {k} beyond the "
                          f"physical bound of +-{GRADE_LIMIT * 100:.0f} %")
+    length = float(np.sum(0.5 * (vs[1:] + vs[:-1]) * dts))
+    if length > MAX_ROUTE_M:
+        raise RouteError(f"drive cycle '{name}' covers {length / 1e3:,.0f} km; the valid range is "
+                         f"up to {MAX_ROUTE_M / 1e3:,.0f} km (one trip)")
     return DriveCycle(ts - ts[0], vs, gs, name=name, metadata=dict(metadata or {}))
 
 

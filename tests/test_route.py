@@ -198,3 +198,16 @@ def test_route_grid_step_and_huge_numbers_are_clear_errors():
         parse_geojson(huge)
     with pytest.raises(RouteError, match="km long"):
         build_route([0.0, 2_000_000.0], [0.0, 0.0], [20.0, 20.0])
+
+
+def test_route_cycle_with_a_huge_step_or_length_is_a_clear_error(tmp_path):
+    """Issue 10: a cycle CSV with a 1e9 s step gave a traceback (MemoryError)."""
+    p = tmp_path / "slow.csv"
+    p.write_text("time_s,speed_mps\n0,10\n1000000000,10\n2000000000,10\n")
+    with pytest.raises(RouteError, match=r"time step = 1e\+09 s is outside the valid range 0\.01\.\.60 s"):
+        read_cycle(p)
+    q = tmp_path / "far.csv"
+    n = 200_000  # 200,000 s at 30 m/s = 6,000 km
+    q.write_text("time_s,speed_mps\n" + "".join(f"{k},30\n" for k in range(n)))
+    with pytest.raises(RouteError, match="covers 6,000 km; the valid range is up to 1,500 km"):
+        read_cycle(q)
