@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> None:
         msg = exc.format_message().replace("\n", " ") if hasattr(exc, "format_message") else str(exc)
         ctx = getattr(exc, "ctx", None)
         hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
-        print(f"dray: error: {msg}{hint}", file=sys.stderr)
+        if msg.strip():  # no arguments at all: the help was printed, there is no error to name
+            print(f"dray: error: {msg}{hint}", file=sys.stderr)
         sys.exit(getattr(exc, "exit_code", 2) or 2)
 
 if __name__ == "__main__":  # pragma: no cover

@@ -147,7 +147,9 @@ def _print_summary(d: dict) -> None:
     t.add_column("value", justify="right")
 
     def row(label, value, fmt="{:.2f}"):
-        t.add_row(Text(label), value if isinstance(value, str) else fmt.format(value))
+        shown = "n/a (no distance)" if value is None else (
+            value if isinstance(value, str) else fmt.format(value))
+        t.add_row(Text(label), shown)
 
     row("distance [km]", d["distance_km"])
     row("duration [min]", d["duration_s"] / 60.0, "{:.1f}")

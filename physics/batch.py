@@ -231,7 +231,8 @@ def _result(veh, route, j: int, states, led, hist, wx: dict, st, loop):
         res.battery_out_kwh = float(led["battery_out_j"] * kwh)
         res.regen_kwh = float(led["battery_in_j"] * kwh)
         res.battery_net_kwh = float(led["source_j"] * kwh)
-        res.kwh_per_100km = res.battery_net_kwh / res.distance_km * 100.0 if dist_km > 0 else math.nan
+        # not defined for a trip that went nowhere (None: JSON null, NaN in a dataset)
+        res.kwh_per_100km = res.battery_net_kwh / res.distance_km * 100.0 if dist_km > 0 else None
         res.initial_soc = veh.soc0
         res.final_soc = float(bs["soc"])
         res.min_soc = float(bs["soc_lowest"])
@@ -242,7 +243,7 @@ def _result(veh, route, j: int, states, led, hist, wx: dict, st, loop):
         eng = veh.truck.engine
         res.fuel_kg = float(led["fuel_mass_kg"])
         res.fuel_l = res.fuel_kg / eng.fuel_density_kg_per_l
-        res.l_per_100km = res.fuel_l / res.distance_km * 100.0 if dist_km > 0 else math.nan
+        res.l_per_100km = res.fuel_l / res.distance_km * 100.0 if dist_km > 0 else None
         res.fuel_kwh = float(led["source_j"] * kwh)
     if st.record:
         res.trace = trace_frame(loop, hist, j, int(round(dur / st.dt_s)))

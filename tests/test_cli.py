@@ -127,3 +127,11 @@ def test_cli_impossible_grade_is_refused(tmp_path):
     p = run_dray("simulate", str(f))
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert "beyond the physical bound of +-30 %" in p.stderr.splitlines()[-1]
+
+
+def test_cli_no_arguments_prints_help_and_no_empty_error_line():
+    """Issue 10: ``dray`` alone printed an empty ``dray: error:`` line."""
+    r = run_dray()
+    assert r.returncode == 2
+    assert "Usage" in r.stdout and "simulate" in r.stdout
+    assert "dray: error" not in r.stderr

@@ -21,7 +21,7 @@ from dray.physics import (
 )
 from dray.physics.electric import loss_model_w
 from dray.physics.errors import ScenarioError
-from dray.physics.route import build_route
+from dray.physics.route import build_route, make_cycle
 from dray.physics.tyre import crr_transient, tire_steady_temp, tire_time_constant
 
 from .conftest import EXAMPLES, cycle_files
@@ -326,3 +326,14 @@ def test_simulate_trace_yaw_angle_is_the_crosswind_angle():
     assert np.allclose(tr.yaw_deg.to_numpy(), expected, rtol=1e-12)
     still = simulate(make_vehicle("electric"), route, Weather(), Settings(record=True)).trace
     assert np.all(still.yaw_deg.to_numpy() == 0.0)
+
+
+def test_simulate_zero_distance_trip_has_no_energy_per_distance():
+    """Issue 10: a cycle that never moves gave NaN (invalid JSON) in --json."""
+    import json
+
+    cyc = make_cycle([0.0, 1.0, 2.0], [0.0, 0.0, 0.0], name="parked")
+    for truck, key in (("electric", "kwh_per_100km"), ("diesel", "l_per_100km")):
+        res = simulate(make_vehicle(truck), cyc, Weather())
+        assert res.distance_km == 0.0 and getattr(res, key) is None
+        json.loads(json.dumps(res.to_dict()), parse_constant=lambda c: pytest.fail(c))
