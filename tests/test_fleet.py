@@ -84,6 +84,13 @@ def test_heavier_payloads_cost_more_fuel():
     assert heavy["fleet"].cost.sum() == pytest.approx(heavy["trips"].energy.sum() * 1.0)
 
 
+def test_bobtail_fleet_carries_no_payload():
+    """Issue 10: ``--config bobtail`` drew payloads up to 18 t for a tractor that carries none."""
+    res = run_fleet(FleetSpec(port="savannah", trucks=1, annual_miles=20_000, config="bobtail",
+                              months=(1,), seed=3))
+    assert len(res["trips"]) > 0 and (res["trips"].payload_kg == 0.0).all()
+
+
 def test_sampled_trips_agree_with_the_full_simulator(electric_fleet):
     """The surrogate's fleet trips against the simulator on the same route, day weather and
     payload: mean |difference| within twice the model's hold-out MAPE and most inside its
