@@ -30,9 +30,8 @@ def _sha256_bytes(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def save_model(onnx_model, card: dict, out: Path) -> Path:
-    """Embed the contract in the ONNX metadata, write ONNX + card (card has the sha256)."""
-
+def contract_metadata(card: dict) -> dict[str, str]:
+    """The contract a model's ONNX file carries in its metadata, from its card."""
     meta = {
         "dray_model": card["name"], "truck": card["truck"], "family": card["family"],
         "feature_names": json.dumps([f["name"] for f in card["features"]]),
@@ -44,6 +43,37 @@ def save_model(onnx_model, card: dict, out: Path) -> Path:
         "spec_hash": card["dataset"]["spec_digest"], "metrics": json.dumps(card["metrics"]),
         "version": card["version"],
     }
+    return {k: str(v) for k, v in meta.items()}
+
+
+def check_contract(card: dict, embedded: dict[str, str], where: Path) -> None:
+    """Refuse a card that disagrees with the contract embedded in its ONNX file.
+
+    The ONNX file is pinned by the sha256 in the card; the card's feature list, units,
+    ranges, target and interval are what the predictor uses, so an edited card (features
+    swapped, ranges widened) would silently change answers and warnings.
+    """
+    try:
+        expected = contract_metadata(card)
+    except (KeyError, TypeError) as exc:
+        raise ModelError(f"model card {where} lacks a contract field: {exc}") from None
+    for key, value in expected.items():
+        got = embedded.get(key)
+        same = got == value
+        if not same and got is not None and key in ("feature_ranges", "interval", "metrics"):
+            try:
+                same = json.loads(got) == json.loads(value)
+            except json.JSONDecodeError:
+                same = False
+        if not same:
+            raise ModelError(f"model card {where} disagrees with the contract in its ONNX file "
+                             f"({key}); refusing to load it (rebuild or restore the card)")
+
+
+def save_model(onnx_model, card: dict, out: Path) -> Path:
+    """Embed the contract in the ONNX metadata, write ONNX + card (card has the sha256)."""
+
+    meta = contract_metadata(card)
     del onnx_model.metadata_props[:]
     for k, v in meta.items():
         p = onnx_model.metadata_props.add()
@@ -188,6 +218,7 @@ def load_card(card_f: Path, truck: str | None = None) -> Predictor:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sess = ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
+    check_contract(card, dict(sess.get_modelmeta().custom_metadata_map), card_f)
     return Predictor(card=card, session=sess, path=f)
 
 

@@ -131,6 +131,28 @@ def test_surrogate_tampered_model_is_refused(trained, tmp_path):
     assert p.returncode == 1 and "Traceback" not in p.stderr and "sha256" in p.stderr
 
 
+@pytest.mark.parametrize("edit, field", [
+    (lambda c: c["features"].insert(0, c["features"].pop(1)), "feature_names"),
+    (lambda c: c["features"][0].update(train_min=-1e9, train_max=1e9), "feature_ranges"),
+    (lambda c: c.update(truck="diesel"), "truck"),
+    (lambda c: c["interval"].update(level=0.99), "interval"),
+])
+def test_surrogate_card_that_disagrees_with_its_onnx_contract_is_refused(tmp_path, edit, field):
+    """Issue 10: swapping two features in a card changed the answer (7.66 instead of
+    23.94 kWh) and widening its ranges silenced warnings; the ONNX file is pinned by the
+    card's sha256, and the card is now checked against the contract embedded in it."""
+    from dray.surrogate.export import SHIPPED
+
+    d = tmp_path / "m"
+    shutil.copytree(str(SHIPPED), d)
+    card_f = d / "electric_mlp.card.json"
+    card = json.loads(card_f.read_text())
+    edit(card)
+    card_f.write_text(json.dumps(card))
+    with pytest.raises(ModelError, match=rf"disagrees with the contract in its ONNX file \({field}\)"):
+        load_model(d, None if field == "truck" else "electric", "electric_mlp")
+
+
 @pytest.mark.slow
 def test_surrogate_out_of_range_is_flagged_and_strict_refuses(trained):
     from dray.surrogate.predict import predict
