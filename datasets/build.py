@@ -385,14 +385,33 @@ def _run_dask(client, tasks: list[PartitionTask], finished) -> None:
 
 def read_dataset(path: str | Path) -> pd.DataFrame:
     """All rows of a dataset folder (partitions in order), checked against the manifest."""
+    import io
+
     out = Path(path)
     man = read_manifest(out)
     frames = []
-    for p in man["partitions"]:
-        f = out / p["file"]
+    parts = man.get("partitions")
+    if not isinstance(parts, list):
+        raise BuildError(f"dataset {out}: manifest.json has no partition list; rebuild it with "
+                         "'dray dataset build --resume'")
+    root = out.resolve()
+    for p in parts:
+        if not isinstance(p, dict) or not {"file", "sha256"} <= set(p):
+            raise BuildError(f"dataset {out}: manifest.json has a partition entry without file "
+                             "and sha256")
+        f = (out / str(p["file"])).resolve()
+        if root not in f.parents:
+            raise BuildError(f"dataset {out}: partition path {p['file']} points outside the "
+                             "dataset folder")
         if not f.is_file():
-            raise BuildError(f"dataset {out}: partition file {p['file']} is missing")
-        frames.append(pd.read_parquet(f))
+            raise BuildError(f"dataset {out}: partition file {p['file']} is missing; rebuild it "
+                             "with 'dray dataset build --resume'")
+        data = f.read_bytes()
+        if hashlib.sha256(data).hexdigest() != p["sha256"]:
+            raise BuildError(f"dataset {out}: partition {p['file']} is corrupt (its sha256 "
+                             "differs from the manifest); 'dray dataset build --resume' with the "
+                             "same spec rebuilds it")
+        frames.append(pd.read_parquet(io.BytesIO(data)))
     if not frames:
         raise BuildError(f"dataset {out} has no partitions yet")
     return pd.concat(frames, ignore_index=True).sort_values("run_id", ignore_index=True)

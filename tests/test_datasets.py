@@ -304,6 +304,40 @@ def findings(tmp_path_factory):
 
 
 @pytest.mark.slow
+def test_datasets_reading_verifies_every_partition(findings, tmp_path):
+    """Issue 10: a truncated partition gave a traceback and a one-bit flip silently changed
+    values; reading now checks each partition's sha256 against the manifest."""
+    import shutil
+
+    src = findings[0]
+    for damage in ("truncate", "flip", "outside", "no-list"):
+        d = tmp_path / damage
+        shutil.copytree(src, d)
+        man = read_manifest(d)
+        part = d / man["partitions"][0]["file"]
+        data = bytearray(part.read_bytes())
+        if damage == "truncate":
+            part.write_bytes(bytes(data[: len(data) // 2]))
+            match = "is corrupt .*--resume"
+        elif damage == "flip":
+            data[len(data) // 3] ^= 0x01
+            part.write_bytes(bytes(data))
+            match = "is corrupt"
+        elif damage == "outside":
+            man["partitions"][0]["file"] = "../../etc/passwd"
+            (d / "manifest.json").write_text(json.dumps(man))
+            match = "points outside the dataset folder"
+        else:
+            del man["partitions"]
+            (d / "manifest.json").write_text(json.dumps(man))
+            match = "no partition list"
+        with pytest.raises(BuildError, match=match):
+            read_dataset(d)
+        r = run_dray("dataset", "describe", str(d))
+        assert r.returncode == 1 and "Traceback" not in r.stderr and "dray: error:" in r.stderr
+
+
+@pytest.mark.slow
 def test_datasets_every_column_is_in_the_glossary(findings):
     from dray.datasets.columns import documented
     from dray.physics.glossary import GLOSSARY
