@@ -109,6 +109,9 @@ def check_range(name: str, value: float, low: float, high: float, unit: str = ""
         x = float(value)
     except (TypeError, ValueError):
         raise error(f"{name} = {value!r} is not a number") from None
+    except OverflowError:
+        raise error(f"{name} is a number too large; the valid range is {low:g}..{high:g}{u}"
+                    ) from None
     if not math.isfinite(x) or not (low <= x <= high):
         raise error(f"{name} = {x:g}{u} is outside the valid range {low:g}..{high:g}{u}")
     return x

@@ -123,11 +123,14 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         except json.JSONDecodeError as exc:
             raise RouteError(f"route '{name}' is not valid JSON: {exc.msg} at line {exc.lineno} "
                              f"column {exc.colno}") from None
+        except RecursionError:
+            raise RouteError(f"route '{name}' is not valid JSON for a route: nested too deeply"
+                             ) from None
     else:
         obj = text_or_obj
     if not isinstance(obj, dict):
         raise RouteError(f"route '{name}': expected a GeoJSON object, got {type(obj).__name__}")
-    segments: list[tuple[np.ndarray, dict]] = []
+    segments: list[tuple[np.ndarray, dict, np.ndarray | None]] = []  # coords, props, limits
     points: list[tuple[np.ndarray, dict]] = []
     if "paths" in obj:
         segments = _graphhopper(obj, name)
@@ -135,14 +138,13 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         _collect(obj, {}, segments, points, name)
     if not segments:
         raise RouteError(f"route '{name}' has no LineString or MultiLineString geometry")
-    n_vertices = sum(c.shape[0] for c, _ in segments)
+    n_vertices = sum(c.shape[0] for c, _, _ in segments)
     if n_vertices > MAX_VERTICES:
         raise RouteError(f"route '{name}': {n_vertices:,} positions; the valid range is up to "
                          f"{MAX_VERTICES:,} per route")
     coords_l, limits, contexts, has_ele = [], [], [], []
-    for coords, props in segments:
+    for coords, props, lim_per_vertex in segments:
         where = f"route '{name}' feature {len(coords_l)}"
-        lim_per_vertex = props.pop("_vertex_limits", None)
         lim, _ = _feature_limit(props, where) if lim_per_vertex is None else (None, "")
         coords_l.append(coords[:, :2])
         has_ele.append(coords.shape[1] >= 3)
@@ -162,7 +164,7 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
         warnings.warn(f"route '{name}' has no elevation: assuming a flat road", DrayWarning,
                       stacklevel=2)
     else:
-        ele = np.concatenate([c[:, 2] for c, _ in segments])
+        ele = np.concatenate([c[:, 2] for c, _, _ in segments])
     lim = np.concatenate(limits)
     ctx = np.concatenate(contexts)
     # drop repeated vertices (feature joints)
@@ -245,7 +247,13 @@ def _coords(raw: Any, where: str) -> np.ndarray:
     return a
 
 
-def _collect(obj: dict, props: dict, segments: list, points: list, name: str) -> None:
+MAX_DEPTH = 16  # nesting of Features, FeatureCollections and GeometryCollections
+
+
+def _collect(obj: dict, props: dict, segments: list, points: list, name: str,
+             depth: int = 0) -> None:
+    if depth > MAX_DEPTH:
+        raise RouteError(f"route '{name}': GeoJSON nested deeper than {MAX_DEPTH} levels")
     typ = obj.get("type")
     if typ == "FeatureCollection":
         feats = obj.get("features")
@@ -254,7 +262,7 @@ def _collect(obj: dict, props: dict, segments: list, points: list, name: str) ->
         for f in feats:
             if not isinstance(f, dict):
                 raise RouteError(f"route '{name}': a feature is not an object")
-            _collect(f, {}, segments, points, name)
+            _collect(f, {}, segments, points, name, depth + 1)
     elif typ == "Feature":
         geom = obj.get("geometry")
         pr = obj.get("properties") or {}
@@ -264,24 +272,31 @@ def _collect(obj: dict, props: dict, segments: list, points: list, name: str) ->
             return
         if not isinstance(geom, dict):
             raise RouteError(f"route '{name}': Feature.geometry must be an object")
-        _collect(geom, pr, segments, points, name)
+        _collect(geom, pr, segments, points, name, depth + 1)
     elif typ == "LineString":
         segments.append((_coords(obj.get("coordinates"), f"route '{name}' LineString"),
-                         dict(props)))
+                         dict(props), None))
     elif typ == "MultiLineString":
         parts = obj.get("coordinates")
         if not isinstance(parts, list) or not parts:
             raise RouteError(f"route '{name}': MultiLineString.coordinates must be an array")
         for part in parts:
-            segments.append((_coords(part, f"route '{name}' MultiLineString"), dict(props)))
+            segments.append((_coords(part, f"route '{name}' MultiLineString"), dict(props),
+                             None))
     elif typ == "Point":
         if "stop" in props:
             c = _coords([obj.get("coordinates")], f"route '{name}' Point")[0]
             points.append((c, dict(props)))
     elif typ in ("Polygon", "MultiPolygon", "MultiPoint", "GeometryCollection"):
         if typ == "GeometryCollection":
-            for g in obj.get("geometries") or []:
-                _collect(g, props, segments, points, name)
+            geoms = obj.get("geometries")
+            if geoms is None:
+                return
+            if not isinstance(geoms, list) or not all(isinstance(g, dict) for g in geoms):
+                raise RouteError(f"route '{name}': GeometryCollection.geometries must be an "
+                                 "array of geometry objects")
+            for g in geoms:
+                _collect(g, props, segments, points, name, depth + 1)
     else:
         raise RouteError(f"route '{name}': unsupported GeoJSON type {typ!r}; expected "
                          "LineString, MultiLineString, Feature or FeatureCollection")
@@ -297,12 +312,23 @@ def _graphhopper(obj: dict, name: str) -> list:
                          "(request with points_encoded=false)")
     coords = _coords(pts.get("coordinates"), f"route '{name}' GraphHopper points")
     lim = np.full(coords.shape[0], np.nan)
-    for item in (paths[0].get("details") or {}).get("max_speed", []) or []:
+    details = paths[0].get("details") or {}
+    if not isinstance(details, dict):
+        raise RouteError(f"route '{name}': GraphHopper paths[0].details must be an object")
+    items = details.get("max_speed") or []
+    if not isinstance(items, list):
+        raise RouteError(f"route '{name}': details.max_speed must be an array of "
+                         "[from, to, value]")
+    n = coords.shape[0]
+    for item in items:
         if not (isinstance(item, list) and len(item) == 3):
             raise RouteError(f"route '{name}': details.max_speed entries must be [from, to, value]")
         a, b, val = item
+        if (isinstance(a, bool) or isinstance(b, bool) or not isinstance(a, int)
+                or not isinstance(b, int) or not 0 <= a <= b < n):
+            raise RouteError(f"route '{name}': details.max_speed interval [{a!r}, {b!r}] is not "
+                             f"a pair of point indices within 0..{n - 1}")
         if val is None:
             continue
-        v = parse_speed(val, f"route '{name}' details.max_speed")
-        lim[int(a): int(b) + 1] = v
-    return [(coords, {"_vertex_limits": lim})]
+        lim[a: b + 1] = parse_speed(val, f"route '{name}' details.max_speed")
+    return [(coords, {}, lim)]

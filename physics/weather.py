@@ -70,7 +70,14 @@ class Weather:
 
 
 def _check(name: str, value, low: float, high: float, unit: str) -> None:
-    a = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        a = np.atleast_1d(np.asarray(value, dtype=float))
+    except OverflowError:
+        raise ScenarioError(f"{name} is a number too large; the valid range is "
+                            f"{low:g}..{high:g} {unit}") from None
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name} = {value!r} is not a number (valid range {low:g}..{high:g} "
+                            f"{unit})") from None
     if a.size == 0 or not np.all(np.isfinite(a)) or np.any(a < low) or np.any(a > high):
         bad = a[~np.isfinite(a) | (a < low) | (a > high)]
         shown = bad[0] if bad.size else value

@@ -65,7 +65,7 @@ def _routes(path: Path):
         raise DrayError(f"route file not found: {path}")
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         yield _read(read_geojson, path)  # the reader gives the precise error
         return
     if isinstance(obj, dict) and obj.get("type") == "FeatureCollection":

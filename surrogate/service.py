@@ -77,6 +77,17 @@ class PredictRequest(BaseModel):
 
 
 
+def _finite(obj):
+    """``obj`` with every non-finite float written as its text (``inf``, ``nan``)."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return repr(obj)
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
 def _load_all(model_dirs: list[Path | None]) -> tuple[dict[str, Predictor], dict[str, str]]:
     models: dict[str, Predictor] = {}
     default: dict[str, str] = {}
@@ -278,6 +289,8 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                fast_path: bool = True):
     """The service's ASGI app; ``fast_path=False`` sends every request through FastAPI."""
     from fastapi import FastAPI, HTTPException, Query
+    from fastapi.encoders import jsonable_encoder
+    from fastapi.exceptions import RequestValidationError
     from fastapi.responses import JSONResponse, PlainTextResponse
 
     models, default = _load_all(model_dirs or [None])
@@ -358,6 +371,13 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
     @app.exception_handler(DrayError)
     async def dray_error(request, exc: DrayError):  # bad route, payload, range (--strict) ...
         return JSONResponse({"detail": str(exc)}, status_code=422)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid_request(request, exc: RequestValidationError):
+        # FastAPI's own answer, but an echoed input holding Infinity or NaN (which Python's
+        # JSON reader accepts) is written as text: a strict JSON answer, not a 500
+        return JSONResponse({"detail": _finite(jsonable_encoder(exc.errors()))},
+                            status_code=422)
 
     @app.get("/healthz")
     def healthz():

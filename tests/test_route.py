@@ -211,3 +211,34 @@ def test_route_cycle_with_a_huge_step_or_length_is_a_clear_error(tmp_path):
     q.write_text("time_s,speed_mps\n" + "".join(f"{k},30\n" for k in range(n)))
     with pytest.raises(RouteError, match="covers 6,000 km; the valid range is up to 1,500 km"):
         read_cycle(q)
+
+
+@pytest.mark.parametrize("obj, match", [
+    ({"type": "GeometryCollection", "geometries": True}, "geometries must be an array"),
+    ({"type": "GeometryCollection", "geometries": ["x"]}, "geometries must be an array"),
+    ({"paths": [{"points": {"type": "LineString", "coordinates": [[-81, 32, 1], [-81.1, 32, 1]]},
+                 "details": {"max_speed": [[0, 7, 50]]}}]}, r"interval \[0, 7\] is not a pair"),
+    ({"paths": [{"points": {"type": "LineString", "coordinates": [[-81, 32, 1], [-81.1, 32, 1]]},
+                 "details": {"max_speed": [[float("nan"), 1, 50]]}}]}, "is not a pair"),
+    ({"paths": [{"points": {"type": "LineString", "coordinates": [[-81, 32, 1], [-81.1, 32, 1]]},
+                 "details": "fast"}]}, "details must be an object"),
+])
+def test_route_malformed_geojson_is_a_route_error(obj, match):
+    """Issue 10: these gave tracebacks (TypeError, AttributeError, IndexError)."""
+    with pytest.raises(RouteError, match=match):
+        parse_geojson(obj)
+
+
+def test_route_deep_nesting_and_internal_property_names():
+    deep = {"type": "LineString", "coordinates": [[-81, 32, 1], [-81.1, 32, 1]]}
+    for _ in range(40):
+        deep = {"type": "GeometryCollection", "geometries": [deep]}
+    with pytest.raises(RouteError, match="nested deeper than 16 levels"):
+        parse_geojson(deep)
+    with pytest.raises(RouteError, match="nested too deeply"):
+        parse_geojson("[" * 100_000 + "]" * 100_000)
+    # a user property named like an internal one is just a property
+    r = parse_geojson({"type": "Feature", "properties": {"_vertex_limits": "x", "maxspeed": 50},
+                       "geometry": {"type": "LineString",
+                                    "coordinates": [[-81, 32, 1], [-81.1, 32, 1]]}})
+    assert np.allclose(r.speed_limit_mps, 50 / 3.6)
