@@ -137,23 +137,62 @@ def _pad(rows: list[np.ndarray], width: int) -> np.ndarray:
     return out
 
 
-def _grids(items, wxs) -> RouteGrid:
-    env, stops, dwells, trv = [], [], [], []
-    for veh, route, cycle, _w in items:
-        env.append(braking_envelope(speed_limits(veh, route), route.ds_m,
-                                    veh.driver.decel_comfort_mps2))
-        s_stop, d_stop = _stops(route, cycle)
-        stops.append(s_stop)
-        dwells.append(d_stop)
-        trv.append(np.zeros(2) if cycle is None else cycle.speed_mps)
-    n = max(it[1].distance_m.size for it in items)
+def _on_grids(pairs: list) -> list[dict]:
+    """Each (weather, route)'s arrays on the route grid; numpy releases the GIL, so many of
+    them are laid out on the compiled loop's threads."""
+    import numba
+
+    threads = min(numba.get_num_threads(), len(pairs) // 8)
+    if threads < 2:
+        return [w.on_grid(r.elevation_m) for w, r in pairs]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(lambda wr: wr[0].on_grid(wr[1].elevation_m), pairs))
+
+
+def _grids(items) -> tuple[RouteGrid, list[dict], list[tuple[int, int, int]]]:
+    """The grids of a batch, each distinct route, envelope and weather laid out once.
+
+    Scenarios that share a route object (a design's trips on one road, a cycle run under
+    many weathers) share its rows: returns the grids, each scenario's weather arrays and
+    its (route, envelope, weather) rows.
+    """
+    route_rows: dict[tuple, int] = {}
+    env_rows: dict[tuple, int] = {}
+    wx_rows: dict[tuple, int] = {}
+    routes, stops, dwells, trv, env, wxs, rows = [], [], [], [], [], [], []
+    for veh, route, cycle, weather in items:
+        rk = (id(route), id(cycle))
+        if rk not in route_rows:
+            route_rows[rk] = len(routes)
+            routes.append(route)
+            s_stop, d_stop = _stops(route, cycle)
+            stops.append(s_stop)
+            dwells.append(d_stop)
+            trv.append(np.zeros(2) if cycle is None else cycle.speed_mps)
+        ek = (id(route), veh.driver.speed_factor, veh.truck.vehicle.governed_speed_mps,
+              veh.driver.decel_comfort_mps2)
+        if ek not in env_rows:
+            env_rows[ek] = len(env)
+            env.append(braking_envelope(speed_limits(veh, route), route.ds_m,
+                                        veh.driver.decel_comfort_mps2))
+        wk = (id(weather), id(route))
+        if wk not in wx_rows:
+            wx_rows[wk] = len(wxs)
+            wxs.append((weather, route))
+        rows.append((route_rows[rk], env_rows[ek], wx_rows[wk]))
+    wxs = _on_grids(wxs)
+    wx_of = [wxs[w] for _r, _e, w in rows]
+    n = max(r.distance_m.size for r in routes)
     ns = max(s.size for s in stops)
-    return RouteGrid(
-        _pad([it[1].elevation_m for it in items], n), _pad([it[1].grade_rad for it in items], n),
-        _pad(env, n), _pad([it[1].heading_rad for it in items], n),
+    grid = RouteGrid(
+        _pad([r.elevation_m for r in routes], n), _pad([r.grade_rad for r in routes], n),
+        _pad(env, n), _pad([r.heading_rad for r in routes], n),
         _pad([w["temp_k"] for w in wxs], n), _pad([w["rho_kgm3"] for w in wxs], n),
         _pad([w["wind_mps"] for w in wxs], n), _pad([w["wind_from_rad"] for w in wxs], n),
         _pad(stops, ns), _pad(dwells, ns), _pad(trv, max(t.size for t in trv)))
+    return grid, wx_of, rows
 
 
 def run_group(items, st) -> list:
@@ -164,11 +203,12 @@ def run_group(items, st) -> list:
     else:
         from . import loop_diesel as loop
     maps, tables = _truck_tables(veh0.truck)
-    wxs = [w.on_grid(route.elevation_m) for _v, route, _c, w in items]
-    grid = _grids(items, wxs)
+    grid, wxs, grid_rows = _grids(items)
     rows: dict[str, list] = {c: [] for c in loop.COMPONENTS}
-    for (veh, route, cycle, _w), wx in zip(items, wxs, strict=True):
-        rows["motion"].append(_motion_row(veh, route, cycle, st))
+    for (veh, route, cycle, _w), wx, (r_row, e_row, w_row) in zip(items, wxs, grid_rows,
+                                                                  strict=True):
+        rows["motion"].append(dict(_motion_row(veh, route, cycle, st), route_row=r_row,
+                                   envelope_row=e_row, weather_row=w_row))
         for c, row in _component_rows(veh, st, wx, maps).items():
             rows[c].append(row)
     params = loop.Params(*[glossary.pack_records(f"{c}.params", rows[c]) for c in loop.COMPONENTS])

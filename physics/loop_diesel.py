@@ -128,7 +128,7 @@ def _trip(b, P, G, T, S, L, H):
     s = (S.motion[b], S.road[b], S.tyre[b], S.driver[b], S.amt[b], S.engine[b],
          S.diesel_aux[b])
     mp, ms, led = p[0], s[0], L[b]
-    g = motion.scenario_grid(G, b)
+    g = motion.scenario_grid(G, mp)
     motion.start(mp, ms)
     s[2].tire_temp_k = p[2].tire_temp0_k
     s[3].integral_mps2 = 0.0

@@ -30,18 +30,20 @@ from ._jit import jit, jit_inline
 from .driver import integrate
 from .interp import grid_index, lerp
 
-# Route and weather on the route grid, one row per scenario (float arrays [n_scenarios, n_max]).
+# Route, braking envelope and weather on the route grid: float arrays [rows, n_max], one row
+# per distinct route / envelope / weather of a batch (a scenario names its rows).
 RouteGrid = namedtuple("RouteGrid", "elevation_m grade_rad envelope_mps heading_rad temp_k "
                                     "rho_kgm3 wind_mps wind_from_rad stop_m stop_dwell_s "
                                     "trace_speed_mps")
 
 
 @jit_inline
-def scenario_grid(g, b):
-    """The route grid of scenario ``b`` (1-D views)."""
-    return RouteGrid(g.elevation_m[b], g.grade_rad[b], g.envelope_mps[b], g.heading_rad[b],
-                     g.temp_k[b], g.rho_kgm3[b], g.wind_mps[b], g.wind_from_rad[b], g.stop_m[b],
-                     g.stop_dwell_s[b], g.trace_speed_mps[b])
+def scenario_grid(g, mp):
+    """The grids of one scenario (1-D views of its route, envelope and weather rows)."""
+    r, e, w = mp.route_row, mp.envelope_row, mp.weather_row
+    return RouteGrid(g.elevation_m[r], g.grade_rad[r], g.envelope_mps[e], g.heading_rad[r],
+                     g.temp_k[w], g.rho_kgm3[w], g.wind_mps[w], g.wind_from_rad[w], g.stop_m[r],
+                     g.stop_dwell_s[r], g.trace_speed_mps[r])
 
 
 @jit

@@ -100,7 +100,16 @@ class DriveCycle:
         return float(np.trapezoid(self.speed_mps, self.time_s))
 
     def as_route(self, ds_m: float = 5.0) -> Route:
-        """The road under the trace: grade mapped from time to the trace's own distance."""
+        """The road under the trace: grade mapped from time to the trace's own distance.
+
+        Built once per cycle and step (a cycle run under many weathers shares its road).
+        """
+        cache = self.__dict__.setdefault("_roads", {})  # frozen: not a field, not compared
+        if ds_m not in cache:
+            cache[ds_m] = self._road(ds_m)
+        return cache[ds_m]
+
+    def _road(self, ds_m: float) -> Route:
         s = np.concatenate([[0.0], np.cumsum(0.5 * (self.speed_mps[1:] + self.speed_mps[:-1])
                                              * np.diff(self.time_s))])
         length = max(float(s[-1]), ds_m) + 2000.0  # room for overshoot past the trace's end

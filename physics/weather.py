@@ -61,12 +61,30 @@ class Weather:
             if self.pressure_pa is not None:
                 p = _arr(self.pressure_pa, n, "pressure_pa")
             else:
-                p = np.asarray(pressure_at_elevation(elevation_m, self.sea_level_pressure_pa),
-                               float) * np.ones(n)
+                p = _isa_pressure(elevation_m, self.sea_level_pressure_pa)
             rho = np.asarray(air_density(temp_k, p, self.relative_humidity), float) * np.ones(n)
         return {"temp_k": temp_k, "rho_kgm3": rho,
                 "wind_mps": _arr(self.wind_mps, n, "wind_mps"),
                 "wind_from_rad": np.radians(_arr(self.wind_from_deg, n, "wind_from_deg"))}
+
+
+_PRESSURE: dict[tuple[int, float], tuple] = {}
+
+
+def _isa_pressure(elevation_m: np.ndarray, sea_level_pa: float) -> np.ndarray:
+    """ISA pressure on a route grid, computed once per elevation array (many trips share a
+    road); the cache holds the array itself, so an id is never mistaken for another's."""
+    key = (id(elevation_m), float(sea_level_pa))
+    hit = _PRESSURE.get(key)
+    if hit is not None and hit[0] is elevation_m:
+        return hit[1]
+    if len(_PRESSURE) >= 64:
+        _PRESSURE.clear()
+    p = np.asarray(pressure_at_elevation(elevation_m, sea_level_pa), float) * np.ones(
+        elevation_m.size)
+    p.setflags(write=False)
+    _PRESSURE[key] = (elevation_m, p)
+    return p
 
 
 def _check(name: str, value, low: float, high: float, unit: str) -> None:
