@@ -248,28 +248,38 @@ def read_cycle(path: str | Path) -> DriveCycle:
     Grade is rise/run (fraction); a missing grade column means flat.  The
     time step must be uniform.
     """
-    import pandas as pd
+    import csv
 
     p = Path(path)
     if not p.exists():
         raise RouteError(f"drive cycle file not found: {p}")
     try:
-        df = pd.read_csv(p)
-    except Exception as exc:  # pandas raises many types for malformed CSV
+        with open(p, newline="", encoding="utf-8") as fh:
+            rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise RouteError(f"drive cycle {p} is not a readable CSV: {exc}") from None
-    cols = {c.strip(): c for c in df.columns}
+    if not rows:
+        raise RouteError(f"drive cycle {p} is not a readable CSV: the file is empty")
+    header = [c.strip() for c in rows[0]]
+    cols = {c: k for k, c in enumerate(header)}
     if "cycSecs" in cols and "cycMps" in cols:
         t, v, g = cols["cycSecs"], cols["cycMps"], cols.get("cycGrade")
     elif "time_s" in cols and "speed_mps" in cols:
         t, v, g = cols["time_s"], cols["speed_mps"], cols.get("grade")
     else:
-        raise RouteError(f"drive cycle {p}: columns {list(df.columns)} are neither "
+        raise RouteError(f"drive cycle {p}: columns {header} are neither "
                          "cycSecs,cycMps[,cycGrade] nor time_s,speed_mps[,grade]")
+
+    def column(k: int) -> np.ndarray:
+        # an empty or missing cell is NaN (refused below, naming its row)
+        return np.array([float(r[k]) if k < len(r) and r[k].strip() else math.nan
+                         for r in rows[1:]])
+
     try:
-        ts = df[t].to_numpy(float)
-        vs = df[v].to_numpy(float)
-        gs = df[g].to_numpy(float) if g else np.zeros(ts.size)
-    except ValueError:
+        ts = column(t)
+        vs = column(v)
+        gs = column(g) if g is not None else np.zeros(ts.size)
+    except (ValueError, OverflowError):
         raise RouteError(f"drive cycle {p} has non-numeric values") from None
     return make_cycle(ts, vs, gs, name=p.stem, metadata={"source": str(p)})
 
