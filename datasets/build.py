@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -292,7 +293,25 @@ def _write_routes(out: Path, spec: Spec) -> None:
                     _atomic_bytes(f, geojson_text(obj).encode())
 
 
+def _die_with_parent() -> None:
+    """Ask the kernel to kill this process when its parent dies (Linux PR_SET_PDEATHSIG): a
+    ``kill -9`` of ``dray dataset build`` must not leave its pool workers running."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - no prctl: the old behaviour
+        return
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
+
+
 def _worker_init() -> None:  # pragma: no cover - runs in pool processes
+    _die_with_parent()
     import numba
 
     numba.set_num_threads(1)

@@ -243,6 +243,49 @@ def test_datasets_killed_build_resumes_without_loss_or_duplicates(tmp_path):
 
 
 
+def _children(pid: int) -> set[int]:
+    out: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out |= {int(c) for c in (task / "children").read_text().split()}
+        except OSError:
+            pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+def test_datasets_pool_workers_die_with_a_killed_build(tmp_path):
+    """Issue 10: after kill -9 of dray dataset build its workers lived on for a minute."""
+    spec = str(SPECS / "resume.toml")
+    exe = Path(sys.executable).with_name("dray")
+    proc = subprocess.Popen([str(exe), "dataset", "build", "--spec", spec, "--out",
+                             str(tmp_path / "o"), "--workers", "2", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    workers: set[int] = set()
+    while time.time() < deadline and proc.poll() is None and len(workers) < 2:
+        workers = {c for c in _children(proc.pid) if "python" in Path(f"/proc/{c}/cmdline")
+                   .read_bytes().decode(errors="replace")} if _alive(proc.pid) else set()
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the pool did not start"
+    time.sleep(1.0)  # the workers are running their initializer or a partition
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+
+
 @pytest.mark.slow
 def test_datasets_dask_cluster_build_equals_local(tmp_path):
     pytest.importorskip("distributed")
