@@ -64,6 +64,9 @@ class Spec:
         return hashlib.sha256(json.dumps(self.source, sort_keys=True).encode()).hexdigest()[:16]
 
 
+MAX_TRIPS = 2_000_000  # trips of one design (about 76 min of building on 2 cores)
+
+
 def load_spec(name_or_path: str = "default", *, n: int | None = None, seed: int | None = None,
               sets: list[str] | None = None) -> Spec:
     """A built-in spec by name or a TOML file, with overrides; validated."""
@@ -132,6 +135,10 @@ def _validate(raw: dict, where: str) -> Spec:
     n = d.get("n")
     if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
         raise SpecError(f"spec {where}: n = {n!r} must be a whole number > 0")
+    if n > MAX_TRIPS:
+        raise SpecError(f"spec {where}: n = {n:,} trips is more than the {MAX_TRIPS:,} a design "
+                        f"may hold (its table is built in memory; {n:,} trips would take about "
+                        f"{n / 440 / 3600:,.0f} h on 2 cores): split it into several designs")
     seed = d.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SpecError(f"spec {where}: seed = {seed!r} must be a whole number >= 0")

@@ -78,6 +78,16 @@ class FleetSpec:
         if self.truck == "diesel" and self.battery_kwh is not None:
             raise DrayUsageError("--battery-kwh applies to the electric truck only")
         parse_payload_dist(self.payload_dist)
+        lo, hi = self.distance_km
+        trips = (self.trucks * self.annual_miles * KM_PER_MILE * len(self.months) / 12.0
+                 / max(0.5 * (lo + hi), 1.0))
+        if trips > MAX_TRIPS:
+            raise DrayUsageError(f"--trucks {self.trucks} x --annual-miles {self.annual_miles:g} "
+                                 f"is about {trips:,.0f} trips a year; at most {MAX_TRIPS:,} "
+                                 "(fewer trucks or miles, or several runs)")
+
+
+MAX_TRIPS = 1_000_000  # trips of one fleet year (the itineraries are held in memory)
 
 
 def parse_payload_dist(text: str):

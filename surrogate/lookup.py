@@ -53,6 +53,10 @@ TRIP_ROWS = 200  # rows of the Trip sheet that carry formulas
 FIXED_UNITS = {"wind_mps": "m/s", "wind_from_deg": "deg"}  # fixed inputs that are not axes
 
 
+MAX_AXIS_POINTS = 200
+MAX_GRID_POINTS = 100_000  # grid points of one lookup table (8 feature rows each)
+
+
 def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
     """``name=start:stop:n`` (n points, both ends included), ``name=v1,v2,...`` or
     ``name=v`` (a single value fixes the input instead of making it an axis)."""
@@ -70,9 +74,10 @@ def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
         try:
             if ":" in text:
                 a, b, n = text.split(":")
-                n_pts = int(n)
-                if n_pts < 2 or float(b) <= float(a):
-                    raise DrayUsageError(f"--grid {item}: need START < STOP and N >= 2 points")
+                n_pts = int(float(n)) if float(n).is_integer() else -1
+                if not 2 <= n_pts <= MAX_AXIS_POINTS or float(b) <= float(a):
+                    raise DrayUsageError(f"--grid {item}: need START < STOP and N = 2.."
+                                         f"{MAX_AXIS_POINTS} points")
                 vals = np.linspace(float(a), float(b), n_pts)
             else:
                 vals = np.array([float(v) for v in text.split(",")])
@@ -83,9 +88,16 @@ def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
             raise DrayUsageError(f"--grid {item}: values must be finite")
         if vals.size > 1 and np.any(np.diff(vals) <= 0):
             raise DrayUsageError(f"--grid {item}: values must increase strictly")
-        if vals.size > 200:
-            raise DrayUsageError(f"--grid {item}: {vals.size} points on one axis; at most 200")
+        if vals.size > MAX_AXIS_POINTS:
+            raise DrayUsageError(f"--grid {item}: {vals.size} points on one axis; at most "
+                                 f"{MAX_AXIS_POINTS}")
         out[name] = float(vals[0]) if vals.size == 1 else vals
+    sizes = [v.size for v in out.values() if isinstance(v, np.ndarray)]
+    points = int(np.prod(sizes))
+    if points > MAX_GRID_POINTS:
+        shape = " x ".join(str(k) for k in sizes)
+        raise DrayUsageError(f"--grid: {points:,} grid points ({shape}) is more than the "
+                             f"{MAX_GRID_POINTS:,} a workbook holds; use fewer points per axis")
     return out
 
 

@@ -168,6 +168,13 @@ def _toml(v):
     return json.dumps(v)
 
 
+def test_datasets_design_size_is_bounded():
+    """Issue 10: --n 1e11 ran into gigabytes; the size is refused with the limit."""
+    with pytest.raises(SpecError, match=r"n = 100,000,000,000 trips is more than the 2,000,000"):
+        load_spec("default", n=10 ** 11)
+    assert load_spec("default", n=2_000_000).n == 2_000_000
+
+
 def test_datasets_unknown_spec_and_set():
     with pytest.raises(SpecError, match="unknown spec 'defualt' \\(did you mean 'default'\\?\\)"):
         load_spec("defualt")

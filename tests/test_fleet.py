@@ -152,3 +152,14 @@ def test_fleet_refuses_a_non_empty_out_folder(tmp_path):
     r = run_dray("fleet", "--trucks", "1", "--out", str(tmp_path))
     assert r.returncode != 0 and "not an empty folder" in r.stderr
     assert (tmp_path / "keep.txt").read_text() == "x"
+
+
+def test_fleet_size_is_checked_up_front():
+    """Issue 10: --trucks 10000 at the default mileage ran into gigabytes and time-outs."""
+    from dray.physics.errors import DrayUsageError
+    from dray.surrogate.fleet import MAX_TRIPS
+
+    with pytest.raises(DrayUsageError, match=r"about 7,5\d\d,\d{3} trips a year; at most 1,000,000"):
+        FleetSpec(trucks=10_000).validate()
+    FleetSpec(trucks=100).validate()
+    assert MAX_TRIPS == 1_000_000

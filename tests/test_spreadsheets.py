@@ -263,3 +263,18 @@ def test_typical_route_cache_is_bounded():
     info = _typical_route.cache_info()
     assert info.misses == TYPICAL_ROUTES_CACHED + 20
     assert info.currsize == info.maxsize == TYPICAL_ROUTES_CACHED
+
+
+@pytest.mark.parametrize("grid, match", [
+    (["distance_km=5:100:1e11"], r"N = 2\.\.200 points"),
+    (["distance_km=5:100:100000000000"], r"N = 2\.\.200 points"),
+    (["distance_km=5:100:200", "payload_kg=0:18000:200", "temp_c=-20:40:200"],
+     r"8,000,000 grid points \(200 x 200 x 200\) is more than the 100,000"),
+])
+def test_export_grid_size_is_checked_before_any_allocation(grid, match):
+    """Issue 10: a 200x200x200 grid or an axis of 1e11 points ended in MemoryError."""
+    from dray.physics.errors import DrayUsageError
+    from dray.surrogate.lookup import parse_grid
+
+    with pytest.raises(DrayUsageError, match=match):
+        parse_grid(grid)
