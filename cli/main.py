@@ -69,6 +69,12 @@ def main(argv: list[str] | None = None) -> None:
     except DrayError as exc:
         print(f"dray: error: {exc}", file=sys.stderr)
         sys.exit(exc.exit_code)
+    except OSError as exc:  # the machine's, not the input's: a read-only or full disk, ...
+        what = f": {exc.filename}" if exc.filename else ""
+        print(f"dray: error: {exc.strerror or exc}{what}", file=sys.stderr)
+        # reported once: a half-written file's finalizer failing again at exit stays quiet
+        sys.unraisablehook = lambda _unraisable: None
+        sys.exit(1)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except typer.Abort:

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from dray.files import atomic_write
+
 from .build import read_dataset, read_manifest
 from .vocabulary import Direction
 
@@ -101,10 +103,10 @@ def write_report(path: str | Path, out: str | Path) -> list[Path]:
     tab = energy_table(df)
     files = []
     f = out / "energy_by_port_season_band.csv"
-    tab.to_csv(f, index=False)
+    atomic_write(f, lambda p: tab.to_csv(p, index=False))
     files.append(f)
     f = out / "report.md"
-    f.write_text(_markdown(tab, man))
+    atomic_write(f, lambda p: p.write_text(_markdown(tab, man)))
     files.append(f)
     d = df[df.completed]
     # monthly variation per port
@@ -122,7 +124,7 @@ def write_report(path: str | Path, out: str | Path) -> list[Path]:
         ax.legend()
     fig.tight_layout()
     f = out / "monthly_energy_by_port.png"
-    fig.savefig(f, dpi=100)
+    atomic_write(f, lambda p: fig.savefig(p, dpi=100))
     plt.close(fig)
     files.append(f)
     # electric auxiliary power by month and day type
@@ -148,7 +150,7 @@ def write_report(path: str | Path, out: str | Path) -> list[Path]:
         ax.legend(ncol=5, fontsize=8)
         fig.tight_layout()
         f = out / "electric_aux_power_by_month_daytype.png"
-        fig.savefig(f, dpi=100)
+        atomic_write(f, lambda p, fig=fig: fig.savefig(p, dpi=100))
         plt.close(fig)
         files.append(f)
     return files

@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from dray.datasets.vocabulary import Direction, Port, Truck
+from dray.files import atomic_write
 from dray.physics.errors import DrayUsageError, check_range
 
 KM_PER_MILE = 1.609344
@@ -302,11 +303,11 @@ def write_outputs(result: dict, out: Path, check: pd.DataFrame | None = None) ->
     files = []
     trips = result["trips"]
     f = out / "trips.parquet"
-    trips.to_parquet(f, index=False)
+    atomic_write(f, lambda p: trips.to_parquet(p, index=False))
     files.append(f)
     for name in ("by_truck", "fleet"):
         f = out / ("monthly_by_truck.csv" if name == "by_truck" else "fleet_monthly.csv")
-        result[name].to_csv(f, index=False, float_format="%.6g")
+        atomic_write(f, lambda p, t=result[name]: t.to_csv(p, index=False, float_format="%.6g"))
         files.append(f)
     fleet, by_truck = result["fleet"], result["by_truck"]
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
@@ -320,19 +321,19 @@ def write_outputs(result: dict, out: Path, check: pd.DataFrame | None = None) ->
               title="distribution over trucks")
     fig.tight_layout()
     f = out / "fleet_monthly.png"
-    fig.savefig(f, dpi=110)
+    atomic_write(f, lambda p: fig.savefig(p, dpi=110))
     plt.close(fig)
     files.append(f)
     summary = summarize(result, check)
     f = out / "summary.json"
-    f.write_text(json.dumps(summary, indent=1) + "\n")
+    atomic_write(f, lambda p: p.write_text(json.dumps(summary, indent=1) + "\n"))
     files.append(f)
     f = out / "summary.md"
-    f.write_text(summary_markdown(result, summary))
+    atomic_write(f, lambda p: p.write_text(summary_markdown(result, summary)))
     files.append(f)
     if check is not None:
         f = out / "physics_check.csv"
-        check.to_csv(f, index=False, float_format="%.6g")
+        atomic_write(f, lambda p: check.to_csv(p, index=False, float_format="%.6g"))
         files.append(f)
     return files
 

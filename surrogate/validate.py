@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from dray.files import atomic_write
+
 from .features import TARGETS, from_stats
 
 LINK_FEATURES = ("mean_limit_kph", "mean_abs_grade_pct", "elevation_gain_per_km",
@@ -118,7 +120,7 @@ def parity_plots(results: dict[str, tuple[np.ndarray, np.ndarray, str]], out: Pa
                         f"{np.percentile(np.abs(err), 95):.2f} %")
         fig.tight_layout()
         f = out / f"{name}_parity.png"
-        fig.savefig(f, dpi=100)
+        atomic_write(f, lambda p, fig=fig: fig.savefig(p, dpi=100))
         plt.close(fig)
         files.append(f)
     return files
@@ -164,8 +166,10 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
     if report_dir is not None:
         report_dir.mkdir(parents=True, exist_ok=True)
         parity_plots(plots, report_dir)
-        (report_dir / "report.json").write_text(json.dumps(out, indent=1) + "\n")
-        (report_dir / "report.md").write_text(validation_markdown(out, str(data)))
+        atomic_write(report_dir / "report.json",
+                     lambda p: p.write_text(json.dumps(out, indent=1) + "\n"))
+        atomic_write(report_dir / "report.md",
+                     lambda p: p.write_text(validation_markdown(out, str(data))))
     return out
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -135,3 +136,41 @@ def test_cli_no_arguments_prints_help_and_no_empty_error_line():
     assert r.returncode == 2
     assert "Usage" in r.stdout and "simulate" in r.stdout
     assert "dray: error" not in r.stderr
+
+
+@pytest.mark.parametrize("args", [
+    ["simulate", str(EXAMPLES / "savannah_port_to_i16_warehouse.geojson"), "--trace",
+     "/proc/dray-trace.csv"],
+    ["simulate", str(EXAMPLES / "savannah_port_to_i16_warehouse.geojson"), "--plot",
+     "/proc/dray-plot.png"],
+    ["surrogate", "export", "models", "--lookup-table", "/proc/dray-lookup.csv"],
+    ["fleet", "--trucks", "1", "--out", "/proc/dray-fleet"],
+])
+def test_cli_unwritable_output_is_one_line_error(args):
+    """Issue 10: a read-only, missing or full output location gave OSError tracebacks."""
+    if not Path("/proc").is_dir():
+        pytest.skip("needs /proc (Linux) as an unwritable folder")
+    r = run_dray(*args)
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr
+    err = [line for line in r.stderr.splitlines() if line.startswith("dray: error:")]
+    assert len(err) == 1 and "/proc/dray-" in err[0]
+
+
+def test_cli_full_disk_leaves_no_temporary_file(tmp_path):
+    """ENOSPC on a 64 kB tmpfs: one-line error, and no stray temporary file."""
+    import subprocess
+
+    mnt = tmp_path / "tiny"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        r = run_dray("simulate", str(EXAMPLES / "savannah_port_to_i16_warehouse.geojson"),
+                     "--trace", str(mnt / "t.csv"))
+        assert r.returncode == 1 and "No space left on device" in r.stderr
+        assert "Traceback" not in r.stderr
+        assert list(mnt.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
