@@ -179,7 +179,13 @@ def load_model(path: str | Path | None = None, truck: str = "electric",
         where = "the shipped models" if path is None else str(d)
         raise ModelError(f"no surrogate models in {where} (no models.json); build them with "
                          "'dray surrogate train'")
-    idx = json.loads(index.read_text())
+    try:
+        idx = json.loads(index.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelError(f"{index} is not a readable model index (JSON): {exc}") from None
+    if not isinstance(idx, dict) or not isinstance(idx.get("models", []), list):
+        raise ModelError(f"{index} is not a model index: expected {{\"default\": {{...}}, "
+                         "\"models\": [...]}")
     if name is None:
         name = idx.get("default", {}).get(truck)
         if name is None:
@@ -203,7 +209,9 @@ def load_card(card_f: Path, truck: str | None = None) -> Predictor:
         card = json.loads(card_f.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ModelError(f"model card {card_f} is missing or unreadable: {exc}") from None
-    f = d / card["onnx_file"]
+    if not isinstance(card, dict) or not {"onnx_file", "onnx_sha256", "truck"} <= set(card):
+        raise ModelError(f"model card {card_f} lacks onnx_file, onnx_sha256 or truck")
+    f = d / str(card["onnx_file"])
     try:
         data = f.read_bytes()
     except OSError:
@@ -217,7 +225,11 @@ def load_card(card_f: Path, truck: str | None = None) -> Predictor:
     so.intra_op_num_threads = 1
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sess = ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
+        try:
+            sess = ort.InferenceSession(data, so, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # onnxruntime's own error types (InvalidProtobuf, Fail, ...)
+            raise ModelError(f"model file {f} is not a model onnxruntime can load: "
+                             f"{str(exc).splitlines()[0][:200]}") from None
     check_contract(card, dict(sess.get_modelmeta().custom_metadata_map), card_f)
     return Predictor(card=card, session=sess, path=f)
 

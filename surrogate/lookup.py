@@ -44,6 +44,9 @@ AXES = {
     "battery_kwh": ("kWh", "pack nominal energy", (Truck.electric,)),
     "soc0": ("1", "state of charge at departure", (Truck.electric,)),
 }
+# valid values of each axis (distance as the service's GET /v1/energy: the port's typical routes)
+AXIS_RANGES = {"distance_km": (5.0, 400.0), "payload_kg": (0.0, 40_000.0),
+               "temp_c": (-50.0, 60.0), "battery_kwh": (100.0, 1200.0), "soc0": (0.0, 1.0)}
 DEFAULT_GRID = {"distance_km": "10,15,20,25,30,40,50,60,70,80,100,120,140,160,180,200,250,300,"
                                "350,390",
                 "payload_kg": "0:18000:7", "temp_c": "0:35:8"}
@@ -86,6 +89,11 @@ def parse_grid(items: list[str] | None) -> dict[str, np.ndarray | float]:
                                  "NAME=V1,V2,...)") from None
         if not np.all(np.isfinite(vals)):
             raise DrayUsageError(f"--grid {item}: values must be finite")
+        lo, hi = AXIS_RANGES[name]
+        if np.any(vals < lo) or np.any(vals > hi):
+            bad = float(vals[(vals < lo) | (vals > hi)][0])
+            raise DrayUsageError(f"--grid {item}: {name} = {bad:g} {AXES[name][0]} is outside "
+                                 f"the valid range {lo:g}..{hi:g} {AXES[name][0]}")
         if vals.size > 1 and np.any(np.diff(vals) <= 0):
             raise DrayUsageError(f"--grid {item}: values must increase strictly")
         if vals.size > MAX_AXIS_POINTS:

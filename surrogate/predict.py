@@ -98,6 +98,9 @@ def _weather(route, temp_c, port, month, day_type, wind_mps, wind_from_deg, air_
         day = trip_day(p, route, "outbound", int(month), day_type or "nominal", 0, 0,
                        major_places(route))
         return day.weather
+    if month is not None or day_type is not None:
+        raise DrayUsageError("--month and --day-type choose the port's weather: give --port too "
+                             "(or --temp-c for a uniform temperature)")
     return Weather(temp_c=25.0 if temp_c is None else temp_c, wind_mps=wind_mps,
                    wind_from_deg=wind_from_deg, air_density_kgm3=air_density,
                    pressure_pa=pressure_pa)

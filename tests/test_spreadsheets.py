@@ -270,6 +270,8 @@ def test_typical_route_cache_is_bounded():
     (["distance_km=5:100:100000000000"], r"N = 2\.\.200 points"),
     (["distance_km=5:100:200", "payload_kg=0:18000:200", "temp_c=-20:40:200"],
      r"8,000,000 grid points \(200 x 200 x 200\) is more than the 100,000"),
+    (["distance_km=-5:10:3"], r"distance_km = -5 km is outside the valid range 5\.\.400 km"),
+    (["soc0=0.5,1.5"], r"soc0 = 1\.5 1 is outside the valid range 0\.\.1"),
 ])
 def test_export_grid_size_is_checked_before_any_allocation(grid, match):
     """Issue 10: a 200x200x200 grid or an axis of 1e11 points ended in MemoryError."""

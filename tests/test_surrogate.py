@@ -287,3 +287,33 @@ def test_surrogate_model_needing_an_unknown_feature_is_a_clear_error(trained, tm
     X = trip_features(read_geojson(TACOMA), Weather(), make_vehicle("diesel"))
     with pytest.raises(ME, match="needs feature\\(s\\) moon_phase"):
         m.predict(X)
+
+
+def test_surrogate_bad_model_folders_are_model_errors(tmp_path):
+    """Issue 10 (low): a bad models.json or a random file named .onnx gave tracebacks."""
+    import hashlib
+
+    from dray.surrogate.export import SHIPPED
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "models.json").write_text("{not json")
+    with pytest.raises(ModelError, match="not a readable model index"):
+        load_model(bad, "electric")
+    rnd = tmp_path / "rnd"
+    shutil.copytree(str(SHIPPED), rnd)
+    (rnd / "electric_mlp.onnx").write_bytes(bytes(range(256)) * 4)
+    card = json.loads((rnd / "electric_mlp.card.json").read_text())
+    card["onnx_sha256"] = hashlib.sha256((rnd / "electric_mlp.onnx").read_bytes()).hexdigest()
+    (rnd / "electric_mlp.card.json").write_text(json.dumps(card))
+    with pytest.raises(ModelError, match="not a model onnxruntime can load"):
+        load_model(rnd, "electric", "electric_mlp")
+
+
+def test_surrogate_month_without_port_is_refused():
+    """Issue 10 (low): --month without --port was silently ignored."""
+    from dray.physics.errors import DrayUsageError
+    from dray.surrogate.predict import predict
+
+    with pytest.raises(DrayUsageError, match="give --port too"):
+        predict(TACOMA, month=1)
