@@ -17,9 +17,12 @@ import warnings
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas only where a DataFrame is asked for: the predict path runs without it
+    import pandas as pd
 
 from dray.physics.errors import DrayWarning, ModelError, OutOfRangeError
 
@@ -95,6 +98,11 @@ def range_message(feature: dict, value: float) -> str:
             f"{lo:.4g}..{hi:.4g} {u}")
 
 
+def _column(X, name: str) -> np.ndarray:
+    """One feature column as float64, from a DataFrame or a dict of arrays."""
+    return np.asarray(X[name], dtype=float)
+
+
 @dataclass
 class Predictor:
     """A loaded, verified surrogate model: features -> energy per 100 km, trip energy, interval."""
@@ -111,39 +119,52 @@ class Predictor:
     def feature_names(self) -> list[str]:
         return [f["name"] for f in self.card["features"]]
 
-    def check_ranges(self, X: pd.DataFrame) -> list[str]:
+    def check_ranges(self, X: pd.DataFrame | dict) -> list[str]:
         msgs = []
         for f in self.card["features"]:
-            col = X[f["name"]].to_numpy(float)
+            col = _column(X, f["name"])
             lo, hi = f["train_min"], f["train_max"]
             bad = (col < lo - 1e-9) | (col > hi + 1e-9) | ~np.isfinite(col)
             if bad.any():
                 msgs.append(range_message(f, col[bad][0]))
         return msgs
 
-    def in_range(self, X: pd.DataFrame) -> np.ndarray:
+    def in_range(self, X: pd.DataFrame | dict) -> np.ndarray:
         """Per row: every feature finite and inside the model's training range."""
-        ok = np.ones(len(X), dtype=bool)
+        ok = np.ones(_column(X, "route_distance_km").size, dtype=bool)
         for f in self.card["features"]:
-            col = X[f["name"]].to_numpy(float)
+            col = _column(X, f["name"])
             ok &= (col >= f["train_min"] - 1e-9) & (col <= f["train_max"] + 1e-9)
         return ok
 
-    def predict_per_100km(self, X: pd.DataFrame) -> np.ndarray:
-        Xa = np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
+    def _matrix(self, X: pd.DataFrame | dict) -> np.ndarray:
+        """The feature matrix in contract order, float32 (a DataFrame or a dict of arrays)."""
+        if isinstance(X, dict):
+            return np.ascontiguousarray(np.column_stack(
+                [np.asarray(X[n], np.float64) for n in self.feature_names]).astype(np.float32))
+        return np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
+
+    def predict_per_100km(self, X: pd.DataFrame | dict) -> np.ndarray:
+        Xa = self._matrix(X)
         out = self.session.run(None, {"features": Xa})[0].reshape(-1)
         return np.exp(out.astype(np.float64))
 
-    def predict_per_100km_rowwise(self, X: pd.DataFrame) -> np.ndarray:
+    def predict_per_100km_rowwise(self, X: pd.DataFrame | dict) -> np.ndarray:
         """As :meth:`predict_per_100km`, one session call per row: bit-identical to predicting
         each trip on its own (a batched run may differ in the last float32 bit)."""
-        Xa = np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
+        Xa = self._matrix(X)
         out = np.array([self.session.run(None, {"features": Xa[i:i + 1]})[0].item()
                         for i in range(len(Xa))])
         return np.exp(out.astype(np.float64))
 
-    def predict(self, X: pd.DataFrame, strict: bool = False) -> pd.DataFrame:
-        missing = [n for n in self.feature_names if n not in X.columns]
+    def predict(self, X: pd.DataFrame | dict, strict: bool = False) -> pd.DataFrame:
+        import pandas as pd
+
+        return pd.DataFrame(self.predict_arrays(X, strict))
+
+    def predict_arrays(self, X: pd.DataFrame | dict, strict: bool = False) -> dict:
+        """As :meth:`predict`, as a dict of columns (no pandas)."""
+        missing = [n for n in self.feature_names if n not in X]
         if missing:
             raise ModelError(f"model '{self.name}' needs feature(s) {', '.join(missing)} that "
                              "this version of dray does not compute; retrain it with "
@@ -152,12 +173,10 @@ class Predictor:
         if warn and strict:
             raise OutOfRangeError(warn[0] + " (--strict refuses extrapolation)")
         per = self.predict_per_100km(X)
-        trip = per * X["route_distance_km"].to_numpy(float) / 100.0
+        trip = per * _column(X, "route_distance_km") / 100.0
         iv = self.card["interval"]
-        return pd.DataFrame({"per_100km": per, "energy": trip,
-                             "interval_low": trip * (1.0 + iv["rel_low"]),
-                             "interval_high": trip * (1.0 + iv["rel_high"]),
-                             "warnings": [warn] * len(per)})
+        return {"per_100km": per, "energy": trip, "interval_low": trip * (1.0 + iv["rel_low"]),
+                "interval_high": trip * (1.0 + iv["rel_high"]), "warnings": [warn] * len(per)}
 
 
 def model_dir(path: str | Path | None) -> Path:

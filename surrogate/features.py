@@ -12,9 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas only where a DataFrame is asked for: the predict path runs without it
+    import pandas as pd
 
 from dray.physics.vocabulary import Truck
 
@@ -121,11 +124,12 @@ def glossary_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
-def from_stats(stats: pd.DataFrame | dict, truck: str) -> pd.DataFrame:
+def from_stats(stats: pd.DataFrame | dict, truck: str, as_frame: bool = True):
     """Features from route/weather statistics and vehicle columns (dataset rows or one trip).
 
-    Computed on numpy columns (one DataFrame at the end), so a single trip costs well
-    under a millisecond.
+    Computed on numpy columns, so a single trip costs well under a millisecond; a
+    DataFrame at the end, or with ``as_frame=False`` a dict of arrays in contract order
+    (the predict path then never imports pandas).
     """
     if isinstance(stats, dict):
         col = {k: np.asarray([v]) for k, v in stats.items()}
@@ -195,7 +199,12 @@ def from_stats(stats: pd.DataFrame | dict, truck: str) -> pd.DataFrame:
         cool = np.where(t0 > bt["cool_on"], cool, 0.0)
         out["btms_heat_index_kwh_per_100km"] = heat * per100
         out["btms_cool_index_kwh_per_100km"] = cool * per100
-    return pd.DataFrame({k: out[k] for k in feature_names(truck)})
+    cols = {k: out[k] for k in feature_names(truck)}
+    if not as_frame:
+        return cols
+    import pandas as pd
+
+    return pd.DataFrame(cols)
 
 
 @lru_cache(maxsize=2)
@@ -246,6 +255,6 @@ def vehicle_stats(vehicle) -> dict:
             "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan}
 
 
-def trip_features(route, weather, vehicle) -> pd.DataFrame:
+def trip_features(route, weather, vehicle, as_frame: bool = True):
     """The feature row of one trip (same code path as training)."""
-    return from_stats(trip_stats(route, weather, vehicle), vehicle.powertrain)
+    return from_stats(trip_stats(route, weather, vehicle), vehicle.powertrain, as_frame)

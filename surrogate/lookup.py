@@ -44,8 +44,9 @@ AXES = {
     "battery_kwh": ("kWh", "pack nominal energy", (Truck.electric,)),
     "soc0": ("1", "state of charge at departure", (Truck.electric,)),
 }
-# valid values of each axis (distance as the service's GET /v1/energy: the port's typical routes)
-AXIS_RANGES = {"distance_km": (5.0, 400.0), "payload_kg": (0.0, 40_000.0),
+# valid values of each axis (distance as the service's GET /v1/energy; a payload is then checked
+# against what the truck may legally carry)
+AXIS_RANGES = {"distance_km": (5.0, 400.0), "payload_kg": (0.0, 80_000.0),
                "temp_c": (-50.0, 60.0), "battery_kwh": (100.0, 1200.0), "soc0": (0.0, 1.0)}
 DEFAULT_GRID = {"distance_km": "10,15,20,25,30,40,50,60,70,80,100,120,140,160,180,200,250,300,"
                                "350,390",

@@ -127,15 +127,15 @@ def predict(route, *, truck: str = "electric", payload_kg: float | None = None,
         with recorded_warnings() as caught:
             wx = _weather(r, temp_c, port, month, day_type, wind_mps, wind_from_deg,
                           air_density, pressure_pa)
-            X = trip_features(r, wx, veh)
-        res = predictor.predict(X, strict=strict).iloc[0]
+            X = trip_features(r, wx, veh, as_frame=False)
+        res = {k: v[0] for k, v in predictor.predict_arrays(X, strict=strict).items()}
         msgs = [*read_msgs, *(str(w) for w in caught), *res["warnings"]]
         row = {"route": r.name, "truck": truck, key: float(res["energy"]),
                "per_100km": float(res["per_100km"]), "unit": unit,
                "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),
                "interval_high": float(res["interval_high"]),
                "interval_level": predictor.card["interval"]["level"],
-               "distance_km": float(X.route_distance_km.iloc[0]),
+               "distance_km": float(X["route_distance_km"][0]),
                "gross_mass_kg": veh.gross_mass_kg, "model": predictor.name, "warnings": msgs}
         if compare_physics:
             from dray.physics import Settings, simulate

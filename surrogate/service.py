@@ -38,7 +38,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field
 
 from dray.datasets.vocabulary import Config, DayType, Direction, Port, Truck
@@ -338,7 +337,7 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
             if bad:
                 raise HTTPException(422, "features must be finite numbers (not NaN or infinity): "
                                          f"{', '.join(bad)}")
-            X = pd.DataFrame([{n: t.features[n] for n in m.feature_names}])
+            X = {n: np.array([t.features[n]], dtype=float) for n in m.feature_names}
             name, gross = "features", float(t.features.get("gross_mass_kg", np.nan))
         else:
             from dray.physics import make_vehicle, parse_geojson
@@ -352,10 +351,10 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                                    soc0=t.soc0)
                 wx = _weather(r, t.temp_c, t.port, t.month, t.day_type, t.wind_mps,
                               t.wind_from_deg, None, None)
-                X = trip_features(r, wx, veh)
+                X = trip_features(r, wx, veh, as_frame=False)
             msgs += [str(w) for w in caught]
             name, gross = r.name, veh.gross_mass_kg
-        res = m.predict(X, strict=t.strict).iloc[0]
+        res = {k: v[0] for k, v in m.predict_arrays(X, strict=t.strict).items()}
         if not all(math.isfinite(res[k]) for k in ("per_100km", "energy", "interval_low",
                                                          "interval_high")):
             raise HTTPException(422, "the prediction is not a finite number (inputs far outside "
@@ -365,7 +364,7 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                 "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),
                 "interval_high": float(res["interval_high"]),
                 "interval_level": m.card["interval"]["level"],
-                "distance_km": float(X.route_distance_km.iloc[0]), "gross_mass_kg": gross,
+                "distance_km": float(X["route_distance_km"][0]), "gross_mass_kg": gross,
                 "model": m.name, "warnings": msgs + list(res["warnings"])}
 
     @app.exception_handler(DrayError)

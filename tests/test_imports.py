@@ -9,7 +9,7 @@ import pytest
 
 from .conftest import ROOT
 
-HEAVY = ("numba", "torch", "lightgbm", "sklearn", "matplotlib")
+HEAVY = ("numba", "torch", "lightgbm", "sklearn", "matplotlib", "pandas")
 
 
 def _loaded_after(code: str) -> list[str]:
@@ -23,13 +23,14 @@ def _loaded_after(code: str) -> list[str]:
 @pytest.mark.parametrize("code", [
     "import dray",
     "import dray.surrogate.predict, dray.surrogate.service, dray.cli.main",
-    "from dray.physics import read_geojson, load_truck, make_vehicle, Weather\n"
+    "from dray.physics import read_geojson, read_cycle, load_truck, make_vehicle, Weather\n"
+    "c = read_cycle('tests/data/cycles/EPA_Ph2_transient.csv')\n"
     "r = read_geojson('examples/savannah_port_to_i16_warehouse.geojson')\n"
     "v = make_vehicle('electric', payload_kg=12000)",
     "import dray\n"
     "dray.predict('examples/savannah_port_to_i16_warehouse.geojson', payload_kg=12000)",
 ])
-def test_predict_path_imports_neither_numba_nor_the_training_stack(code):
+def test_predict_path_imports_neither_numba_pandas_nor_the_training_stack(code):
     assert _loaded_after(code) == []
 
 
@@ -39,4 +40,4 @@ def test_simulating_compiles_and_deferred_functions_work_from_python():
             "assert 0.005 < c < 0.008\n"
             "res = simulate(make_vehicle('diesel'), flat_route(2000, 20.0), Weather())\n"
             "assert res.completed\n")
-    assert "numba" in _loaded_after(code)
+    assert "numba" in _loaded_after(code)  # (and pandas for the trace and the results' tables)

@@ -203,7 +203,8 @@ def test_lookup_csv_holds_the_grid_with_defaults(tmp_path):
 @pytest.mark.parametrize("args, match", [
     (["--grid", "distance_km=10:5:3"], "START < STOP"),
     (["--grid", "speed=1:2:3"], "unknown input 'speed'"),
-    (["--grid", "payload_kg=0:90000:3"], "payload = 45000 kg is outside the valid range"),
+    (["--grid", "payload_kg=0:50000:3"], "payload = 25000 kg is outside the valid range"),
+    (["--grid", "payload_kg=0:90000:3"], "payload_kg = 90000 kg is outside the valid range 0..80000"),
     (["--grid", "temp_c=a,b"], "not numbers"),
     (["--grid", "battery_kwh=300:600:3", "--truck", "diesel"], "electric truck only"),
 ])
