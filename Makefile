@@ -58,6 +58,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_dataset.py
 	$(PY) benchmarks/bench_predict.py
 	$(PY) benchmarks/bench_serve.py
+	$(PY) benchmarks/bench_startup.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
