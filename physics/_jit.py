@@ -72,12 +72,41 @@ class _Deferred:
         return f"<deferred compiled function {self.__module__}.{self.__qualname__}>"
 
 
+def _array_math_without_blas() -> None:
+    """Load numba's array-math implementations without importing scipy.linalg.
+
+    On its first compile or cache load numba imports ``numba.np.arraymath``, which imports
+    scipy.linalg (about 0.2 s) only to learn whether a BLAS exists for ``np.dot`` and
+    ``np.linalg``, which dray's compiled code never calls.  Unless scipy.linalg is loaded
+    already, that import is refused while the module loads (numba then leaves BLAS-based
+    functions unsupported in compiled code; scipy itself imports normally afterwards).
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    import importlib.abc
+
+    class _Refuse(importlib.abc.MetaPathFinder):
+        def find_spec(self, name, path=None, target=None):
+            if name == "scipy.linalg" or name.startswith("scipy.linalg."):
+                raise ImportError(f"{name} is not needed by dray's compiled code")
+            return None
+
+    guard = _Refuse()
+    sys.meta_path.insert(0, guard)
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        sys.meta_path.remove(guard)
+
+
 def compiled() -> None:
     """Import numba (once), make every deferred function's dispatcher and put it in place."""
     global _READY
     if _READY:
         return
     import numba
+
+    _array_math_without_blas()
 
     numba.config.CACHE_DIR = _cache_dir(numba.__version__)
     for d in _PENDING:
