@@ -129,14 +129,6 @@ def _component_rows(veh, st, wx: dict, maps) -> dict[str, dict]:
     return rows
 
 
-def _pad(rows: list[np.ndarray], width: int) -> np.ndarray:
-    out = np.empty((len(rows), max(width, 2)))
-    for i, r in enumerate(rows):
-        out[i, : r.size] = r
-        out[i, r.size:] = r[-1] if r.size else 0.0
-    return out
-
-
 def _on_grids(pairs: list) -> list[dict]:
     """Each (weather, route)'s arrays on the route grid; numpy releases the GIL, so many of
     them are laid out on the compiled loop's threads."""
@@ -151,12 +143,13 @@ def _on_grids(pairs: list) -> list[dict]:
         return list(pool.map(lambda wr: wr[0].on_grid(wr[1].elevation_m), pairs))
 
 
-def _grids(items) -> tuple[RouteGrid, list[dict], list[tuple[int, int, int]]]:
-    """The grids of a batch, each distinct route, envelope and weather laid out once.
+def _grids(items) -> tuple[RouteGrid, list[dict], list[dict]]:
+    """The grids of a batch: each distinct route, envelope and weather laid out once, rows
+    end to end (no padding to the longest route).
 
     Scenarios that share a route object (a design's trips on one road, a cycle run under
     many weathers) share its rows: returns the grids, each scenario's weather arrays and
-    its (route, envelope, weather) rows.
+    its offsets into the grids.
     """
     route_rows: dict[tuple, int] = {}
     env_rows: dict[tuple, int] = {}
@@ -183,16 +176,24 @@ def _grids(items) -> tuple[RouteGrid, list[dict], list[tuple[int, int, int]]]:
             wxs.append((weather, route))
         rows.append((route_rows[rk], env_rows[ek], wx_rows[wk]))
     wxs = _on_grids(wxs)
-    wx_of = [wxs[w] for _r, _e, w in rows]
-    n = max(r.distance_m.size for r in routes)
-    ns = max(s.size for s in stops)
+    r_off = _offsets([r.distance_m.size for r in routes])
+    s_off = _offsets([s.size for s in stops])
+    t_off = _offsets([t.size for t in trv])
+    e_off = _offsets([e.size for e in env])
+    w_off = _offsets([w["temp_k"].size for w in wxs])
+    cat = np.concatenate
     grid = RouteGrid(
-        _pad([r.elevation_m for r in routes], n), _pad([r.grade_rad for r in routes], n),
-        _pad(env, n), _pad([r.heading_rad for r in routes], n),
-        _pad([w["temp_k"] for w in wxs], n), _pad([w["rho_kgm3"] for w in wxs], n),
-        _pad([w["wind_mps"] for w in wxs], n), _pad([w["wind_from_rad"] for w in wxs], n),
-        _pad(stops, ns), _pad(dwells, ns), _pad(trv, max(t.size for t in trv)))
-    return grid, wx_of, rows
+        cat([r.elevation_m for r in routes]), cat([r.grade_rad for r in routes]), cat(env),
+        cat([r.heading_rad for r in routes]), cat([w["temp_k"] for w in wxs]),
+        cat([w["rho_kgm3"] for w in wxs]), cat([w["wind_mps"] for w in wxs]),
+        cat([w["wind_from_rad"] for w in wxs]), cat(stops), cat(dwells), cat(trv))
+    offsets = [{"route_offset": r_off[r], "stop_offset": s_off[r], "trace_offset": t_off[r],
+                "envelope_offset": e_off[e], "weather_offset": w_off[w]} for r, e, w in rows]
+    return grid, [wxs[w] for _r, _e, w in rows], offsets
+
+
+def _offsets(sizes: list[int]) -> list[int]:
+    return [int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]])]
 
 
 def run_group(items, st) -> list:
@@ -203,12 +204,10 @@ def run_group(items, st) -> list:
     else:
         from . import loop_diesel as loop
     maps, tables = _truck_tables(veh0.truck)
-    grid, wxs, grid_rows = _grids(items)
+    grid, wxs, offsets = _grids(items)
     rows: dict[str, list] = {c: [] for c in loop.COMPONENTS}
-    for (veh, route, cycle, _w), wx, (r_row, e_row, w_row) in zip(items, wxs, grid_rows,
-                                                                  strict=True):
-        rows["motion"].append(dict(_motion_row(veh, route, cycle, st), route_row=r_row,
-                                   envelope_row=e_row, weather_row=w_row))
+    for (veh, route, cycle, _w), wx, off in zip(items, wxs, offsets, strict=True):
+        rows["motion"].append({**_motion_row(veh, route, cycle, st), **off})
         for c, row in _component_rows(veh, st, wx, maps).items():
             rows[c].append(row)
     params = loop.Params(*[glossary.pack_records(f"{c}.params", rows[c]) for c in loop.COMPONENTS])

@@ -30,8 +30,8 @@ from ._jit import jit, jit_inline
 from .driver import integrate
 from .interp import grid_index, lerp
 
-# Route, braking envelope and weather on the route grid: float arrays [rows, n_max], one row
-# per distinct route / envelope / weather of a batch (a scenario names its rows).
+# Route, braking envelope and weather on the route grid: 1-D float arrays holding the rows of
+# every distinct route / envelope / weather of a batch end to end (a scenario has offsets).
 RouteGrid = namedtuple("RouteGrid", "elevation_m grade_rad envelope_mps heading_rad temp_k "
                                     "rho_kgm3 wind_mps wind_from_rad stop_m stop_dwell_s "
                                     "trace_speed_mps")
@@ -39,11 +39,15 @@ RouteGrid = namedtuple("RouteGrid", "elevation_m grade_rad envelope_mps heading_
 
 @jit_inline
 def scenario_grid(g, mp):
-    """The grids of one scenario (1-D views of its route, envelope and weather rows)."""
-    r, e, w = mp.route_row, mp.envelope_row, mp.weather_row
-    return RouteGrid(g.elevation_m[r], g.grade_rad[r], g.envelope_mps[e], g.heading_rad[r],
-                     g.temp_k[w], g.rho_kgm3[w], g.wind_mps[w], g.wind_from_rad[w], g.stop_m[r],
-                     g.stop_dwell_s[r], g.trace_speed_mps[r])
+    """The grids of one scenario (views of its rows: route, envelope, weather, stops, trace)."""
+    n = mp.n_points
+    r, e, w = mp.route_offset, mp.envelope_offset, mp.weather_offset
+    s, t = mp.stop_offset, mp.trace_offset
+    return RouteGrid(g.elevation_m[r:r + n], g.grade_rad[r:r + n], g.envelope_mps[e:e + n],
+                     g.heading_rad[r:r + n], g.temp_k[w:w + n], g.rho_kgm3[w:w + n],
+                     g.wind_mps[w:w + n], g.wind_from_rad[w:w + n],
+                     g.stop_m[s:s + mp.n_stops], g.stop_dwell_s[s:s + mp.n_stops],
+                     g.trace_speed_mps[t:t + mp.n_trace])
 
 
 @jit

@@ -84,8 +84,8 @@ def driver_params():
 def motion_params(**changes):
     row = {"dt_s": 1.0, "time_max_s": 1e4, "trace_mode": False, "launch_test": False,
            "recharge_when_empty": False, "initial_speed_mps": 0.0, "n_points": 101, "ds_m": 10.0,
-           "n_stops": 2, "n_trace": 2, "trace_dt_s": 1.0, "route_row": 0, "envelope_row": 0,
-           "weather_row": 0,
+           "n_stops": 2, "n_trace": 2, "trace_dt_s": 1.0, "route_offset": 0,
+           "stop_offset": 0, "trace_offset": 0, "envelope_offset": 0, "weather_offset": 0,
            **{f.name: getattr(MC, f.name) for f in dataclasses.fields(MC)}}
     row.update(changes)
     return rec("motion.params", row)
