@@ -47,6 +47,7 @@ from .export import Predictor, load_model, range_message
 
 MAX_BODY_BYTES = 2_000_000
 MAX_TRIPS = 1000
+BODY_TIMEOUT_S = 10.0  # the whole request body must arrive within this
 
 
 class Trip(BaseModel):
@@ -230,8 +231,10 @@ class _FastPredict:
 class _Gate:
     """Pure ASGI middleware: the body-size limit of every request, and the fast path."""
 
-    def __init__(self, app, max_body_bytes: int, fast: _FastPredict | None):
+    def __init__(self, app, max_body_bytes: int, fast: _FastPredict | None,
+                 body_timeout_s: float = BODY_TIMEOUT_S):
         self.app, self.max, self.fast = app, max_body_bytes, fast
+        self.body_timeout_s = body_timeout_s
 
     async def _refuse(self, send, detail: str, status: int = 413) -> None:
         body = _dumps({"detail": detail})
@@ -254,9 +257,17 @@ class _Gate:
                                             f"limit of {self.max} bytes")
         if scope["method"] != "POST" or scope["path"] != "/v1/predict":
             return await self.app(scope, receive, send)
+        import asyncio
+
         chunks, size, more = [], 0, True
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self.body_timeout_s
         while more:
-            msg = await receive()
+            try:  # a client trickling its body (slowloris) must not hold a worker
+                msg = await asyncio.wait_for(receive(), max(deadline - loop.time(), 0.0))
+            except TimeoutError:
+                return await self._refuse(send, "request body not received within "
+                                                f"{self.body_timeout_s:g} s", 408)
             if msg["type"] != "http.request":  # client went away
                 return
             chunk = msg.get("body", b"")
@@ -285,7 +296,7 @@ class _Gate:
 
 
 def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int = MAX_BODY_BYTES,
-               fast_path: bool = True):
+               fast_path: bool = True, body_timeout_s: float = BODY_TIMEOUT_S):
     """The service's ASGI app; ``fast_path=False`` sends every request through FastAPI."""
     from fastapi import FastAPI, HTTPException, Query
     from fastapi.encoders import jsonable_encoder
@@ -306,7 +317,7 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                   description="Trip energy of electric and diesel drayage trucks from ONNX "
                               "surrogate models.", version=_version(), lifespan=lifespan)
 
-    app.add_middleware(_Gate, max_body_bytes=max_body_bytes,
+    app.add_middleware(_Gate, max_body_bytes=max_body_bytes, body_timeout_s=body_timeout_s,
                        fast=_FastPredict(models, default) if fast_path else None)
 
     def pick(truck: str, name: str | None) -> Predictor:

@@ -276,3 +276,44 @@ def test_serve_with_two_workers_answers_as_one(server, rows):
 def test_serve_workers_out_of_range_is_a_usage_error():
     r = run_dray("serve", "--workers", "0")
     assert r.returncode == 2 and "--workers 0" in r.stderr
+
+
+def test_a_trickling_body_is_cut_off_with_408():
+    """Issue 10 (low): no read timeout against slow clients; the body must now arrive in
+    time, or the worker answers 408 and moves on."""
+    import asyncio
+
+    pytest.importorskip("fastapi")
+    from dray.surrogate.service import create_app
+
+    app = create_app(body_timeout_s=0.3)
+    parts = [b'{"trips": [', b"]}"]
+    out = {"status": None, "body": b""}
+
+    async def receive():
+        if len(parts) == 1:
+            await asyncio.sleep(2.0)  # the second half never comes in time
+        return {"type": "http.request", "body": parts.pop(0), "more_body": bool(parts)}
+
+    async def send(m):
+        if m["type"] == "http.response.start":
+            out["status"] = m["status"]
+        else:
+            out["body"] += m.get("body", b"")
+
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1",
+             "method": "POST", "scheme": "http", "path": "/v1/predict",
+             "raw_path": b"/v1/predict", "query_string": b"", "root_path": "",
+             "headers": [(b"content-type", b"application/json")],
+             "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 80)}
+    t0 = asyncio.run(_timed(app, scope, receive, send))
+    assert out["status"] == 408 and b"not received within 0.3 s" in out["body"]
+    assert t0 < 1.5
+
+
+async def _timed(app, scope, receive, send) -> float:
+    import time
+
+    t0 = time.perf_counter()
+    await app(scope, receive, send)
+    return time.perf_counter() - t0
