@@ -32,8 +32,7 @@ import numpy as np
 
 from ._jit import jit, jit_inline
 from .engine import RPM, full_load_torque
-from .errors import ParameterError
-from .sourced import Array, same_len
+from .sourced import Array, decreasing, same_len
 
 GearTables = namedtuple("GearTables", "ratios efficiencies upshift_full_rads")
 
@@ -189,8 +188,7 @@ class Transmission:
         same_len(where, "ratios", self.ratios, "efficiencies", self.efficiencies)
         same_len(where, "ratios", self.ratios, "upshift_speed_full_rpm",
                  self.upshift_speed_full_rpm)
-        if not np.all(np.diff(self.ratios) < 0):
-            raise ParameterError(f"{where}.ratios must decrease from first to top gear")
+        decreasing(where, "ratios", self.ratios, "from first to top gear")
 
 
 def pack(tr: Transmission) -> dict:

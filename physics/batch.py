@@ -87,21 +87,19 @@ def _stops(route, cycle) -> tuple[np.ndarray, np.ndarray]:
     return np.array(s_stop), np.array(d_stop)
 
 
-def _motion_row(veh, route, cycle, st) -> dict:
+def _motion_row(route, cycle, st, layout: dict) -> dict:
+    """The ``motion.params`` record: settings, the scenario's place in the grids (``layout``
+    from :func:`_grids`, with its free-flow time) and the simulator's constants."""
     row = {"dt_s": st.dt_s, "trace_mode": cycle is not None, "launch_test": st.launch_test,
            "recharge_when_empty": st.recharge_when_empty, "n_points": route.distance_m.size,
-           "ds_m": route.ds_m,
-           "n_stops": 0 if cycle is not None else _stops(route, cycle)[0].size,
-           "n_trace": cycle.speed_mps.size if cycle is not None else 2,
-           "trace_dt_s": cycle.dt_s if cycle is not None else 1.0,
-           **_motion_constants()}
+           "ds_m": route.ds_m, "trace_dt_s": cycle.dt_s if cycle is not None else 1.0,
+           **{k: v for k, v in layout.items() if k != "free_flow_s"}, **_motion_constants()}
     if cycle is not None:
         row["time_max_s"] = float(cycle.time_s[-1]) + st.dt_s
         row["initial_speed_mps"] = float(cycle.speed_mps[0])  # a cycle may start at speed
     else:
-        free = float(np.sum(route.ds_m / speed_limits(veh, route)))
-        row["time_max_s"] = (st.time_limit_factor * free + float(np.sum(route.stop_dwell_s))
-                             + 1800.0)
+        row["time_max_s"] = (st.time_limit_factor * layout["free_flow_s"]
+                             + float(np.sum(route.stop_dwell_s)) + 1800.0)
         row["initial_speed_mps"] = 0.0
     return row
 
@@ -149,12 +147,12 @@ def _grids(items) -> tuple[RouteGrid, list[dict], list[dict]]:
 
     Scenarios that share a route object (a design's trips on one road, a cycle run under
     many weathers) share its rows: returns the grids, each scenario's weather arrays and
-    its offsets into the grids.
+    its layout: offsets into the grids, stop and trace counts, free-flow time.
     """
     route_rows: dict[tuple, int] = {}
     env_rows: dict[tuple, int] = {}
     wx_rows: dict[tuple, int] = {}
-    routes, stops, dwells, trv, env, wxs, rows = [], [], [], [], [], [], []
+    routes, stops, dwells, trv, env, free, wxs, rows = [], [], [], [], [], [], [], []
     for veh, route, cycle, weather in items:
         rk = (id(route), id(cycle))
         if rk not in route_rows:
@@ -168,13 +166,14 @@ def _grids(items) -> tuple[RouteGrid, list[dict], list[dict]]:
               veh.driver.decel_comfort_mps2)
         if ek not in env_rows:
             env_rows[ek] = len(env)
-            env.append(braking_envelope(speed_limits(veh, route), route.ds_m,
-                                        veh.driver.decel_comfort_mps2))
+            limits = speed_limits(veh, route)
+            env.append(braking_envelope(limits, route.ds_m, veh.driver.decel_comfort_mps2))
+            free.append(float(np.sum(route.ds_m / limits)))  # driving time at the limits
         wk = (id(weather), id(route))
         if wk not in wx_rows:
             wx_rows[wk] = len(wxs)
             wxs.append((weather, route))
-        rows.append((route_rows[rk], env_rows[ek], wx_rows[wk]))
+        rows.append((route_rows[rk], env_rows[ek], wx_rows[wk], cycle is not None))
     wxs = _on_grids(wxs)
     r_off = _offsets([r.distance_m.size for r in routes])
     s_off = _offsets([s.size for s in stops])
@@ -187,9 +186,11 @@ def _grids(items) -> tuple[RouteGrid, list[dict], list[dict]]:
         cat([r.heading_rad for r in routes]), cat([w["temp_k"] for w in wxs]),
         cat([w["rho_kgm3"] for w in wxs]), cat([w["wind_mps"] for w in wxs]),
         cat([w["wind_from_rad"] for w in wxs]), cat(stops), cat(dwells), cat(trv))
-    offsets = [{"route_offset": r_off[r], "stop_offset": s_off[r], "trace_offset": t_off[r],
-                "envelope_offset": e_off[e], "weather_offset": w_off[w]} for r, e, w in rows]
-    return grid, [wxs[w] for _r, _e, w in rows], offsets
+    layout = [{"route_offset": r_off[r], "stop_offset": s_off[r], "trace_offset": t_off[r],
+               "envelope_offset": e_off[e], "weather_offset": w_off[w],
+               "n_stops": 0 if is_cycle else stops[r].size, "n_trace": trv[r].size,
+               "free_flow_s": free[e]} for r, e, w, is_cycle in rows]
+    return grid, [wxs[w] for _r, _e, w, _c in rows], layout
 
 
 def _offsets(sizes: list[int]) -> list[int]:
@@ -204,10 +205,10 @@ def run_group(items, st) -> list:
     else:
         from . import loop_diesel as loop
     maps, tables = _truck_tables(veh0.truck)
-    grid, wxs, offsets = _grids(items)
+    grid, wxs, layouts = _grids(items)
     rows: dict[str, list] = {c: [] for c in loop.COMPONENTS}
-    for (veh, route, cycle, _w), wx, off in zip(items, wxs, offsets, strict=True):
-        rows["motion"].append({**_motion_row(veh, route, cycle, st), **off})
+    for (veh, route, cycle, _w), wx, layout in zip(items, wxs, layouts, strict=True):
+        rows["motion"].append(_motion_row(route, cycle, st, layout))
         for c, row in _component_rows(veh, st, wx, maps).items():
             rows[c].append(row)
     params = loop.Params(*[glossary.pack_records(f"{c}.params", rows[c]) for c in loop.COMPONENTS])

@@ -39,7 +39,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .errors import ParameterError
 from .interp import interp2_regular
-from .sourced import Array, same_len
+from .sourced import Array, decreasing, same_len
 
 DriveTables = namedtuple("DriveTables", "ratios efficiencies loss_w")
 
@@ -107,8 +107,7 @@ class Gearbox:
 
     def _validate(self, where: str) -> None:
         same_len(where, "ratios", self.ratios, "efficiencies", self.efficiencies)
-        if not np.all(np.diff(self.ratios) < 0):
-            raise ParameterError(f"{where}.ratios must decrease from first to top gear")
+        decreasing(where, "ratios", self.ratios, "from first to top gear")
 
 
 def loss_model_w(motor: Motor, omega, torque):

@@ -106,6 +106,11 @@ def _convert(raw: Any, typ: Any, where: str) -> Any:
 Array = np.ndarray
 
 
+def decreasing(where: str, name: str, x: np.ndarray, what: str) -> None:
+    if x.size > 1 and not np.all(np.diff(x) < 0):
+        raise ParameterError(f"{where}.{name} must decrease {what}")
+
+
 def increasing(where: str, name: str, x: np.ndarray) -> None:
     if x.size > 1 and not np.all(np.diff(x) > 0):
         raise ParameterError(f"{where}.{name} must be strictly increasing, got {x.tolist()}")

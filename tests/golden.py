@@ -10,7 +10,7 @@ current code reproduces every column of every trace and every number of every
 trip summary to 1e-9 relative.  Trip summaries are kept for every case; full
 per-step traces for every route, truck and weather with the reference
 (conservative) driver, for the other drivers in mild weather, and for the
-special cases (``has_trace``), which keeps the stored data near 9 MB.
+special cases (``has_trace``), which keeps the stored data near 12 MB.
 
     python -m tests.golden          # rewrite tests/data/golden/ (only when physics changes on purpose)
 """
