@@ -60,7 +60,7 @@ def fleet_cmd(
 
     if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one")
-    from dray.physics.errors import DrayUsageError, ModelError
+    from dray.physics.errors import DrayUsageError
     from dray.surrogate.predict import model_truck
 
     t0 = time.perf_counter()
@@ -68,11 +68,7 @@ def fleet_cmd(
         raise DrayUsageError("--check compares the surrogate with the full simulator; with "
                              "--physics every trip is simulated already")
     if not physics:
-        try:
-            truck = model_truck(truck)[0]  # a truck no model is trained on is refused here
-        except ModelError as exc:
-            raise ModelError(f"{exc}; or run the fleet on the full simulator with --physics"
-                             ) from None
+        model_truck(truck)  # loads and checks the truck (its powertrain's model answers)
     spec = FleetSpec(port=port, trucks=trucks, annual_miles=annual_miles, truck=truck,
                      battery_kwh=battery_kwh, soc0=soc0, reserve_soc=reserve_soc,
                      payload_dist=payload_dist, config=config, price_kwh=price_kwh,

@@ -66,6 +66,37 @@ def validate_cmd(
                        f"{r['baselines']['link_level']['mape']:5.1f} %")
 
 
+@surrogate_app.command("crossval")
+def crossval_cmd(
+    by: Annotated[str, typer.Option(help="Leave out one level of: truck (each library truck "
+                                         "with its scaled variants) or route_family (port, "
+                                         "router).")] = "truck",
+    data: Annotated[Path | None, typer.Option(help="Dataset folder (default: build or reuse "
+                                                   "the cached --spec dataset).")] = None,
+    spec: Annotated[str, typer.Option(help="Spec of the dataset when --data is not "
+                                           "given.")] = "default",
+    family: Annotated[list[str] | None, typer.Option(help="Model family: gbm or mlp, "
+                                                          "repeatable (default gbm).")] = None,
+    report: Annotated[Path | None, typer.Option(help="Write crossval_<by>.md and .json "
+                                                     "here.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of splits and model initialisation.")] = 0,
+) -> None:
+    """Leave-one-out validation: train without one truck (or route family), judge on it."""
+    from dray.surrogate.crossval import BY, crossval
+    from dray.surrogate.train import cached_dataset
+
+    if by not in BY:
+        raise DrayUsageError(f"--by {by!r} is not valid; valid: {', '.join(BY)}")
+    fams = family or ["gbm"]
+    bad = [f for f in fams if f not in ("gbm", "mlp")]
+    if bad:
+        raise DrayUsageError(f"--family {bad[0]!r} is not valid; valid: gbm, mlp")
+    folder = data if data is not None else cached_dataset(spec, log=_log)
+    crossval(folder, by, families=tuple(fams), seed=seed, report_dir=report, log=_log)
+    if report is not None:
+        _log(f"wrote {report / f'crossval_{by}.md'}")
+
+
 @surrogate_app.command("export")
 def export_cmd(
     model_dir: Annotated[Path | None, typer.Argument(help="Model folder (default: the shipped "
@@ -111,9 +142,7 @@ def export_cmd(
         if lookup_table.suffix.lower() not in (".xlsx", ".csv"):
             raise DrayUsageError(f"--lookup-table {lookup_table}: the file must end in .xlsx or "
                                  ".csv")
-        from dray.surrogate.predict import model_truck
-
-        table = build_lookup(model_dir, truck=model_truck(truck)[0], model_name=model_name,
+        table = build_lookup(model_dir, truck=truck, model_name=model_name,
                              grid=parse_grid(grid), port=port, direction=direction,
                              config=config, strict=strict)
         axes = ", ".join(f"{k} {v[0]:g}..{v[-1]:g} ({len(v)} points)"
@@ -144,8 +173,9 @@ def predict_cmd(
                                                "folder of routes, or a drive cycle .csv "
                                                "(answered as the road it describes).")],
     truck: Annotated[str, typer.Option(help="Truck: a library name or a truck file PATH.toml "
-                                            "(the shipped models answer for the study's "
-                                            "electric and diesel trucks).")] = "electric",
+                                            "(answered by its powertrain's model through its "
+                                            "parameters; outside the training envelope with "
+                                            "a warning).")] = "electric",
     payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
     gross_mass_kg: Annotated[float | None, typer.Option(help="Gross mass [kg] instead of a "
                                                              "payload.")] = None,
@@ -153,6 +183,11 @@ def predict_cmd(
         Config.container,
     battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric).")] = None,
     soc0: Annotated[float | None, typer.Option(help="Initial SoC (electric).")] = None,
+    tyre_class: Annotated[str | None, typer.Option(help="EU tyre label rolling-resistance "
+                                                        "class A..E (default: the truck "
+                                                        "file's).")] = None,
+    start: Annotated[str, typer.Option(help="cold: soaked to the ambient at departure; warm: "
+                                            "at work temperature (a later turn).")] = "cold",
     port: Annotated[Port | None, typer.Option(parser=Port.parse, help="Weather from this "
                                                                      "port's climatology.")] = None,
     month: Annotated[int | None, typer.Option(help="Month 1..12 (with --port).")] = None,
@@ -177,7 +212,8 @@ def predict_cmd(
                    config=config, battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c, port=port,
                    month=month, day_type=day_type, wind_mps=wind_mps,
                    wind_from_deg=wind_from_deg, model=model, model_name=model_name,
-                   strict=strict, compare_physics=compare_physics)
+                   strict=strict, compare_physics=compare_physics, tyre_class=tyre_class,
+                   start=start)
     for r in rows:
         if as_json:
             typer.echo(json.dumps(r))

@@ -33,6 +33,7 @@ from dray.physics.errors import BuildError
 from dray.physics.simulate import _driver
 from dray.physics.terminal import spread, with_visit
 from dray.physics.traffic import with_traffic
+from dray.physics.variants import scaled_truck
 from dray.physics.weather import Weather
 
 from .columns import RESULT_COLUMNS
@@ -48,7 +49,7 @@ from .routes import (
     route_geojson,
     to_route,
 )
-from .summary import route_summary, weather_summary
+from .summary import route_summary, vehicle_summary, weather_summary
 from .weather import trip_day
 
 FORMAT = 1
@@ -155,6 +156,19 @@ def _route(spec: Spec, port_name: str, index: int, direction: str, family: str =
     return hit
 
 
+def _design_factors(name: str, drag: float, mass: float, power: float) -> dict[str, float]:
+    """A design trip's scale factors for :func:`dray.physics.variants.scaled_truck`, its drag
+    factor held inside the span cabs reach (:data:`dray.datasets.design.CD_FACTOR_SPAN`)."""
+    from dray.physics.simulate import _truck
+
+    from .design import CD_FACTOR_SPAN
+
+    cd = _truck(name).aero.cd_factor
+    drag = min(max(float(drag), CD_FACTOR_SPAN[0] / cd), CD_FACTOR_SPAN[1] / cd)
+    return {"drag": round(drag, 3), "mass": round(float(mass), 3),
+            "power": round(float(power), 3)}
+
+
 def simulate_partition(task: PartitionTask) -> pd.DataFrame:
     """Simulate the runs of one partition (pure function of the task: any process can run it)."""
     import warnings
@@ -201,11 +215,17 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
             if np.ndim(weather.temp_c):
                 weather = replace(weather, temp_c=spread(weather.temp_c, route, first=before))
             rsum = route_summary(route)
-        truck = r.truck
-        elec = powertrain(truck) == "electric"
+        scaled = "truck_variant" in has and str(r.truck_variant) == "scaled"
+        factors = _design_factors(r.truck, r.drag_scale, r.mass_scale, r.power_scale) \
+            if scaled else {}
+        truck = scaled_truck(r.truck, **factors) if scaled else r.truck
+        elec = powertrain(r.truck) == "electric"
         bkwh = float(r.battery_kwh) if elec else None
-        soc0 = _in_window(truck, float(r.soc0)) if elec else None
-        kw = {"config": r.config, "driver": r.driver, "battery_kwh": bkwh, "soc0": soc0}
+        soc0 = _in_window(r.truck, float(r.soc0)) if elec else None
+        tyre = str(r.tyre_class) if "tyre_class" in has else "as_built"
+        kw = {"config": r.config, "driver": r.driver, "battery_kwh": bkwh, "soc0": soc0,
+              "tyre_class": None if tyre == "as_built" else tyre,
+              "start": str(r.start) if "start" in has else "cold"}
         if "gross_mass_kg_u" in runs.columns:
             glo, ghi = r.gross_mass_kg_lo, r.gross_mass_kg_hi
             veh = make_vehicle(truck, gross_mass_kg=glo + (ghi - glo) * r.gross_mass_kg_u, **kw)
@@ -223,7 +243,10 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
                "route_file": f"routes/{r.port}/{rspec.route_id}_{r.direction}.geojson",
                "month": int(r.month), "season": SEASON[int(r.month)], "day_type": r.day_type,
                "day_of_month": day.day, "representative_temp_k": day.representative_temp_k,
-               "truck": truck, "config": r.config, "driver": r.driver,
+               "truck": r.truck, "truck_variant": "scaled" if scaled else "as_built",
+               "truck_name": veh.truck.name, "tyre_class": tyre, "start": veh.start,
+               **{f"{k}_scale": factors.get(k, np.nan) for k in ("drag", "mass", "power")},
+               "config": r.config, "driver": r.driver,
                "terminal_visit": str(r.terminal_visit) if tv is not None else "none",
                "traffic": traffic, "route_family": family, "weather_mode": wmode,
                "terminal_queue_min": visit.queue_min if visit else 0.0,
@@ -231,7 +254,8 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
                                 if visit else 0.0),
                "battery_kwh": np.nan if bkwh is None else veh.battery_kwh,
                "soc0": np.nan if soc0 is None else soc0,
-               "payload_kg": veh.payload_kg, "gross_mass_kg": veh.gross_mass_kg}
+               "payload_kg": veh.payload_kg}
+        row.update(vehicle_summary(veh))
         row.update({f"route_{k}" if k == "distance_km" else k: v for k, v in rsum.items()})
         row.update(weather_summary(route, grid))
         rows.append(row)

@@ -39,7 +39,30 @@ glossary.document(
                           "DEM-sampled elevation; dray.datasets.families)"),
     ("weather_mode", "-", "climate (the port's representative day along the route) or uniform "
                           "(one temperature and wind for the whole trip)"),
-    ("truck",), ("config",), ("battery_kwh",), ("soc0",), ("payload_kg",), ("gross_mass_kg",))
+    ("truck",),
+    ("truck_variant", "-", "as_built (the library truck) or scaled (its drag, tractor mass and "
+                           "power scaled by drag_scale, mass_scale, power_scale; "
+                           "dray.physics.variants)"),
+    ("truck_name", "-", "name of the simulated truck (a scaled truck's records its factors)"),
+    ("drag_scale", "1", "factor on the truck's cd_factor (scaled trucks; NaN as built)"),
+    ("mass_scale", "1", "factor on the tractor's own mass (scaled trucks; NaN as built)"),
+    ("power_scale", "1", "factor on the engine's or motors' size (scaled trucks; NaN as built)"),
+    ("tyre_class", "-", "tyres: as_built (the truck file's) or an EU label class A..E"),
+    ("start", "-", "cold (tyres, oils, engine soaked to the ambient) or warm (at work "
+                   "temperature)"),
+    ("config",), ("battery_kwh",), ("soc0",), ("payload_kg",), ("gross_mass_kg",))
+glossary.document(
+    "dataset.truck",
+    ("drag_area_m2", "m^2", "cd0(body) x cd_factor x frontal area of the combination"),
+    ("empty_mass_kg", "kg", "tractor (with pack), chassis and body without payload"),
+    ("power_kw", "kW", "the engine's rated power or the motors' combined peak power"),
+    ("governed_speed_kph", "km/h", "the truck's governed top speed"),
+    ("rpm_at_90kph", "rpm", "engine or motor speed at 90 km/h in top gear"),
+    ("tyre_crr_kg_per_t", "kg/t", "the tyres' rolling resistance at the EU label's test "
+                                  "conditions"),
+    ("warm_start", "1", "1 for a warm start, 0 for a cold-soaked one"),
+    ("pack_voltage_v", "V", "pack nominal voltage (NaN for the diesel truck)"),
+    ("engine_displacement_l", "l", "engine displacement (NaN for the electric truck)"))
 glossary.document(
     "dataset.route",
     ("route_distance_km", "km", "route length"),
@@ -89,7 +112,7 @@ glossary.document(
     ("aux_btms_heater_kwh", "kWh", "BTMS heater energy (aux_by_component_kwh.btms_heater)"),
     ("aux_btms_chiller_kwh", "kWh", "BTMS chiller energy (aux_by_component_kwh.btms_chiller)"))
 
-GROUPS = ("dataset.design", "dataset.route", "dataset.weather", "dataset.result")
+GROUPS = ("dataset.design", "dataset.truck", "dataset.route", "dataset.weather", "dataset.result")
 RESULT_COLUMNS: tuple[str, ...] = tuple(glossary.record_fields("dataset.result"))
 
 

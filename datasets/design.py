@@ -5,9 +5,11 @@ Spec::
     [design]   name, n (runs), seed, partition_size
     [routes]   per_port (routes generated per port), distance_km = [lo, hi]
     [factors]  port, route, direction, month, day_type, truck, config, battery_kwh,
-               driver = { levels = [...] }      (repeated levels weight the strata;
+               driver, terminal_visit, traffic, route_family, weather, truck_variant,
+               tyre_class, start = { levels = [...] }   (repeated levels weight the strata;
                                                   route = { levels = "all" } or indices)
-               payload_kg, soc0 = { range = [lo, hi] }
+               payload_kg, soc0, uniform_temp_c, uniform_wind_mps, drag_scale, mass_scale,
+               power_scale = { range = [lo, hi] }
 
 Categorical factors are stratified: each level appears equally often (in
 proportion to its weight), in an order shuffled by the seed.  Continuous
@@ -63,6 +65,20 @@ CATEGORICAL["weather"] = ["climate", "uniform"]
 CONTINUOUS["uniform_temp_c"] = (-40.0, 50.0)
 CONTINUOUS["uniform_wind_mps"] = (0.0, 30.0)
 UNIFORM_DEFAULTS = {"uniform_temp_c": [-30.0, 45.0], "uniform_wind_mps": [0.0, 15.0]}
+# the truck between the library's makes and models (dray.physics.variants): as built, or its
+# drag, tractor mass and power scaled; the tyres as the truck file gives them or of an EU label
+# class; the departure cold-soaked (the day's first trip) or at work temperature
+CATEGORICAL["truck_variant"] = ["as_built", "scaled"]
+CATEGORICAL["tyre_class"] = ["as_built", "A", "B", "C", "D", "E"]
+CATEGORICAL["start"] = ["cold", "warm"]
+CONTINUOUS["drag_scale"] = (0.3, 2.0)
+CONTINUOUS["mass_scale"] = (0.5, 2.0)
+CONTINUOUS["power_scale"] = (0.3, 3.0)
+SCALE_DEFAULTS = {"drag_scale": [0.7, 1.2], "mass_scale": [0.85, 1.2],
+                  "power_scale": [0.75, 1.3]}
+# a scaled truck's drag factor stays inside what cabs reach: from about the most aerodynamic
+# production tractor (the Tesla Semi's 0.554 of the reference x 0.8) to a boxy cab
+CD_FACTOR_SPAN = (0.45, 1.3)
 CALM_SHARE = 1.0 / 7.0  # of the uniform trips in still air (a --temp-c trip gives no wind)
 ALL_FACTORS = [*CATEGORICAL, "route", "battery_kwh", *CONTINUOUS]
 
@@ -134,8 +150,8 @@ def _apply_set(raw: dict, item: str) -> None:
         f[key] = {"range": [float(value), float(value)]}
         if key == "gross_mass_kg":
             f.pop("payload_kg", None)
-    else:
-        f[key] = {"levels": [value]}
+    else:  # one level, or a JSON list of levels: --set 'truck=["electric", "tesla_semi"]'
+        f[key] = {"levels": value if isinstance(value, list) else [value]}
 
 
 def _validate(raw: dict, where: str) -> Spec:
@@ -227,6 +243,12 @@ def _validate(raw: dict, where: str) -> Spec:
     if "uniform" in out["weather"]["levels"]:
         for k, v in UNIFORM_DEFAULTS.items():
             out.setdefault(k, {"range": list(v)})
+    out.setdefault("truck_variant", {"levels": ["as_built"]})
+    out.setdefault("tyre_class", {"levels": ["as_built"]})
+    out.setdefault("start", {"levels": ["cold"]})
+    if "scaled" in out["truck_variant"]["levels"]:
+        for k, v in SCALE_DEFAULTS.items():
+            out.setdefault(k, {"range": list(v)})
     out.setdefault("soc0", {"range": [0.9, 0.9]})
     if "payload_kg" not in out and "gross_mass_kg" not in out:
         raise SpecError(f"spec {where}: factor payload_kg (or gross_mass_kg) is missing")
@@ -270,6 +292,11 @@ def powertrain(truck: str) -> str:
     return _truck(truck).powertrain
 
 
+def powertrains(trucks: pd.Series) -> pd.Series:
+    """The powertrain (electric or diesel) of each truck of a column of library truck names."""
+    return trucks.map({t: powertrain(t) for t in trucks.unique()})
+
+
 def design_table(spec: Spec) -> pd.DataFrame:
     """The runs of ``spec``: one row per trip with every factor (continuous in SI units)."""
     from scipy.stats import qmc
@@ -285,7 +312,9 @@ def design_table(spec: Spec) -> pd.DataFrame:
     cols["terminal_visit"] = _stratified(tv, n, rng) if len(tv) > 1 else tv * n
     tf = list(spec.factors.get("traffic", {"levels": ["free_flow"]})["levels"])
     cols["traffic"] = _stratified(tf, n, rng) if len(tf) > 1 else tf * n
-    for k, default in (("route_family", "port"), ("weather", "climate")):
+    for k, default in (("route_family", "port"), ("weather", "climate"),
+                       ("truck_variant", "as_built"), ("tyre_class", "as_built"),
+                       ("start", "cold")):
         lev = list(spec.factors.get(k, {"levels": [default]})["levels"])
         cols[k] = _stratified(lev, n, rng) if len(lev) > 1 else lev * n
     cont = [k for k in ("payload_kg", "gross_mass_kg", "soc0") if k in spec.factors]
@@ -311,6 +340,14 @@ def design_table(spec: Spec) -> pd.DataFrame:
             if k == "uniform_wind_mps":  # a share in still air, the rest spread over the range
                 x = np.clip((x - CALM_SHARE) / (1.0 - CALM_SHARE), 0.0, 1.0)
             cols[k] = lo + (hi - lo) * x
+    scales = [k for k in SCALE_DEFAULTS if k in spec.factors]
+    if scales:  # their own Sobol sequence too
+        ss = qmc.Sobol(d=len(scales), scramble=True,
+                       seed=np.random.default_rng([spec.seed, 15]))
+        us = ss.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+        for j, k in enumerate(scales):
+            lo, hi = spec.factors[k]["range"]
+            cols[k] = lo + (hi - lo) * us[:, j]
     df = pd.DataFrame(cols)
     df["route"] = df["route"].astype(np.int64)
     df["month"] = df["month"].astype(np.int64)

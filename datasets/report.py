@@ -10,6 +10,7 @@ import pandas as pd
 from dray.files import atomic_write
 
 from .build import read_dataset, read_manifest
+from .design import powertrains
 from .vocabulary import Direction
 
 BANDS = (("lt80", 0.0, 80.0), ("80_240", 80.0, 240.0), ("240_400", 240.0, 1e9))
@@ -45,9 +46,10 @@ def energy_table(df: pd.DataFrame) -> pd.DataFrame:
     """Mean and sd of kWh/100 km (electric) and L/100 km (diesel) by port, season, band, direction."""
     d = df[df.completed].copy()
     d["distance_band"] = distance_band(d.route_distance_km)
+    d["powertrain"] = powertrains(d.truck)
     rows = []
-    for truck, metric in METRIC.items():
-        sub = d[d.truck == truck]
+    for truck, metric in METRIC.items():  # every truck of the powertrain
+        sub = d[d.powertrain == truck]
         if sub.empty:
             continue
         g = sub.groupby(["port", "season", "distance_band", "direction"])[metric]
@@ -171,11 +173,12 @@ def write_report(path: str | Path, out: str | Path) -> list[Path]:
     f = out / "report.md"
     atomic_write(f, lambda p: p.write_text(_markdown(tab, man, duty)))
     files.append(f)
-    d = df[df.completed]
+    d = df[df.completed].copy()
+    d["powertrain"] = powertrains(d.truck)
     # monthly variation per port
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, (truck, metric) in zip(axes, METRIC.items(), strict=True):
-        sub = d[d.truck == truck]
+        sub = d[d.powertrain == truck]
         for port in sorted(sub.port.unique()):
             m = sub[sub.port == port].groupby("month")[metric].mean()
             ax.plot(m.index, m.values, marker="o", label=port)
@@ -191,7 +194,7 @@ def write_report(path: str | Path, out: str | Path) -> list[Path]:
     plt.close(fig)
     files.append(f)
     # electric auxiliary power by month and day type
-    e = d[d.truck == "electric"].copy()
+    e = d[d.powertrain == "electric"].copy()
     if not e.empty:
         hours = e.duration_s / 3600.0
         comp = {"HVAC": e.aux_hvac_kwh, "BTMS heater": e.aux_btms_heater_kwh,

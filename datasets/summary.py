@@ -81,3 +81,50 @@ def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict:
     if t_c.ndim == 1:
         return {k: float(v) for k, v in out.items()}
     return out
+
+
+# the truck's parameter columns of a trip's statistics (feature = column), per powertrain
+TRUCK_COLUMNS = {
+    "electric": ("drag_area_m2", "empty_mass_kg", "power_kw", "governed_speed_kph",
+                 "rpm_at_90kph", "tyre_crr_kg_per_t", "warm_start", "pack_voltage_v"),
+    "diesel": ("drag_area_m2", "empty_mass_kg", "power_kw", "governed_speed_kph",
+               "rpm_at_90kph", "tyre_crr_kg_per_t", "warm_start", "engine_displacement_l"),
+}
+
+
+def vehicle_summary(vehicle) -> dict:
+    """The vehicle columns of a trip's statistics: mass, body, pack and SoC (NaN for the
+    diesel truck) and the truck's parameters (:data:`TRUCK_COLUMNS`, from its truck file, body
+    and tyres; NaN where the other powertrain's)."""
+    return {"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
+            "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,
+            "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan,
+            **truck_summary(vehicle)}
+
+
+def truck_summary(vehicle) -> dict:
+    """The truck parameter columns of a vehicle (:data:`TRUCK_COLUMNS`)."""
+    from dray.physics.tyre import label_crr
+
+    t = vehicle.truck
+    body = vehicle.road.configs[vehicle.config]
+    r = t.vehicle.wheel_radius_m
+    if t.powertrain == "electric":
+        g = t.gearbox
+        total = float(np.min(g.ratios)) * g.final_drive_ratio * g.wheel_end_ratio
+        power = t.motor.count * t.motor.peak_power_kw
+        cell = t.cell.cell
+        volts = t.battery.series * cell.energy_nominal_wh / cell.capacity_ah
+        displacement = np.nan
+    else:
+        total = float(np.min(t.transmission.ratios)) * t.transmission.final_drive_ratio
+        power = t.engine.rated_power_kw
+        volts = np.nan
+        displacement = t.engine.displacement_l
+    return {"drag_area_m2": body.cd0 * t.aero.cd_factor * t.aero.frontal_area_m2,
+            "empty_mass_kg": vehicle.empty_mass_kg, "power_kw": float(power),
+            "governed_speed_kph": t.vehicle.governed_speed_mps * 3.6,
+            "rpm_at_90kph": 90.0 / 3.6 / r * total * 60.0 / (2.0 * np.pi),
+            "tyre_crr_kg_per_t": 1000.0 * label_crr(vehicle.tyre, vehicle.road.tyre_label),
+            "warm_start": 1.0 if vehicle.start == "warm" else 0.0,
+            "pack_voltage_v": float(volts), "engine_displacement_l": float(displacement)}

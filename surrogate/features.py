@@ -19,6 +19,7 @@ import numpy as np
 if TYPE_CHECKING:  # pandas only where a DataFrame is asked for: the predict path runs without it
     import pandas as pd
 
+from dray.datasets.summary import TRUCK_COLUMNS
 from dray.physics.vocabulary import Truck
 
 
@@ -60,9 +61,9 @@ _COMMON = [
     Feature("gross_mass_kg", "kg", "gross vehicle mass", 5000.0, 40000.0),
     # physics-informed indices (from the inputs alone): road-load energy scales per 100 km
     Feature("aero_index_kwh_per_100km", "kWh/100 km",
-            "1/2 rho Cd0(config) A v^2 at the distance-weighted limit speed (head wind added)",
+            "1/2 rho CdA v^2 at the distance-weighted limit speed (head wind added)",
             0.0, 1000.0),
-    Feature("rolling_index_kwh_per_100km", "kWh/100 km", "M g x 0.0055 (warm-tyre Crr)",
+    Feature("rolling_index_kwh_per_100km", "kWh/100 km", "M g x the tyres' label Crr",
             0.0, 1000.0),
     Feature("climb_index_kwh_per_100km", "kWh/100 km", "M g x elevation gain per km",
             0.0, 5000.0),
@@ -72,10 +73,26 @@ _COMMON = [
     Feature("start_limit_kph", "km/h", "speed limit where the trip starts", 1.0, 140.0),
     Feature("config_bobtail", "1", "1 for a bobtail tractor, else 0", 0.0, 1.0),
     Feature("config_flatbed", "1", "1 for tractor + flatbed, else 0 (0/0: container)", 0.0, 1.0),
+    # the truck through its parameters (truck file, body, tyres): one model per powertrain
+    Feature("drag_area_m2", "m^2", "cd0(body) x cd_factor x frontal area of the combination",
+            0.5, 15.0),
+    Feature("empty_mass_kg", "kg", "tractor (with pack), chassis and body without payload",
+            4000.0, 30000.0),
+    Feature("power_kw", "kW", "the engine's rated power or the motors' combined peak power",
+            50.0, 3000.0),
+    Feature("governed_speed_kph", "km/h", "the truck's governed top speed", 50.0, 160.0),
+    Feature("rpm_at_90kph", "rpm", "engine or motor speed at 90 km/h in top gear", 300.0,
+            20000.0),
+    Feature("tyre_crr_kg_per_t", "kg/t", "the tyres' rolling resistance at the EU label's "
+            "test conditions (their class)", 2.0, 15.0),
+    Feature("warm_start", "1", "1: departs with tyres, oils and engine at work temperature; "
+            "0: soaked to the ambient", 0.0, 1.0),
 ]
 _ELECTRIC = [
     Feature("battery_kwh", "kWh", "pack nominal energy", 100.0, 1200.0),
     Feature("soc0", "1", "state of charge at departure", 0.0, 1.0),
+    Feature("pack_voltage_v", "V", "pack nominal voltage (cells in series x cell voltage)",
+            100.0, 1500.0),
     Feature("btms_heat_index_kwh_per_100km", "kWh/100 km",
             "electric energy to warm a pack soaked at the start temperature to 22 degC, "
             "limited by heater power x trip time (parameter-set BTMS values)", 0.0, 5000.0),
@@ -89,26 +106,13 @@ _TIME = [
     Feature("hvac_index_kwh_per_100km", "kWh/100 km",
             "trip time x the truck's HVAC load curve at the mean temperature", 0.0, 1000.0),
 ]
-FEATURES = {"electric": _COMMON + _TIME + _ELECTRIC, "diesel": _COMMON + _TIME}
+_DIESEL = [
+    Feature("engine_displacement_l", "l", "engine displacement", 3.0, 25.0),
+]
+FEATURES = {"electric": _COMMON + _TIME + _ELECTRIC, "diesel": _COMMON + _TIME + _DIESEL}
 TARGETS = {"electric": ("kwh_per_100km", "kWh/100 km", "battery_net_kwh", "kWh"),
            "diesel": ("l_per_100km", "L/100 km", "fuel_l", "L")}
 MONOTONE_INCREASING = ("gross_mass_kg",)  # physics: more mass never less energy
-
-
-@lru_cache(maxsize=1)
-def _cd0() -> dict[str, float]:
-    from dray.physics.params import default_road_load
-
-    return {k: c.cd0 for k, c in default_road_load().configs.items()}
-
-
-@lru_cache(maxsize=4)
-def _aero(truck: str) -> tuple[float, float]:
-    """(frontal area [m^2], drag factor) of the reference truck a model family is trained on."""
-    from dray.physics.simulate import _truck
-
-    a = _truck(truck).aero
-    return a.frontal_area_m2, a.cd_factor
 
 
 # the bodies the features encode (one-hot config_bobtail / config_flatbed, else container)
@@ -155,8 +159,7 @@ def from_stats(stats: pd.DataFrame | dict, truck: str, as_frame: bool = True):
                          f"{', '.join(FEATURE_BODIES)}; '{unknown[0]}' is not among them (no "
                          f"model is trained on it: simulate it with dray simulate --config "
                          f"{unknown[0]})")
-    area, cd_factor = _aero(str(truck))
-    cd0 = np.array([_cd0()[c] * cd_factor for c in config], dtype=np.float64)
+    cda = f("drag_area_m2")
     v = f("mean_limit_kph") / 3.6
     m = f("gross_mass_kg")
     to_kwh100 = 1e5 / 3.6e6  # N (J/m) -> kWh/100 km
@@ -186,15 +189,17 @@ def from_stats(stats: pd.DataFrame | dict, truck: str, as_frame: bool = True):
         "headwind_mean_mps": f("headwind_mean_mps"),
         "wind_mps": f("wind_mps"),
         "gross_mass_kg": m,
-        "aero_index_kwh_per_100km": (0.5 * f("air_density_mean_kgm3") * cd0 * area
+        "aero_index_kwh_per_100km": (0.5 * f("air_density_mean_kgm3") * cda
                                      * (v + f("headwind_mean_mps")) ** 2 * to_kwh100),
-        "rolling_index_kwh_per_100km": m * 9.80665 * 0.0055 * to_kwh100,
+        "rolling_index_kwh_per_100km": (m * 9.80665 * f("tyre_crr_kg_per_t") / 1000
+                                        * to_kwh100),
         "climb_index_kwh_per_100km": m * 9.80665 * f("elevation_gain_m") / km / 1000 * to_kwh100,
         "stop_index_kwh_per_100km": m * f("kinetic_j_per_kg_per_km") / 1000 * to_kwh100,
         "start_limit_kph": f("start_limit_kph"),
         "config_bobtail": (config == "bobtail").astype(np.float64),
         "config_flatbed": (config == "flatbed").astype(np.float64),
     }
+    out.update({k: f(k) for k in TRUCK_COLUMNS[truck]})  # the truck's parameters as they are
     hours = (f("free_flow_time_s") + f("stop_dwell_s")) / 3600.0
     per100 = 100.0 / km
     out["trip_hours_per_100km"] = hours * per100
@@ -264,10 +269,11 @@ def trip_stats(route, weather, vehicle, route_statistics: dict | None = None) ->
 
 
 def vehicle_stats(vehicle) -> dict:
-    """The vehicle columns of a trip's statistics (NaN battery and SoC for the diesel truck)."""
-    return {"gross_mass_kg": vehicle.gross_mass_kg, "config": vehicle.config,
-            "battery_kwh": vehicle.battery_kwh if vehicle.battery_kwh is not None else np.nan,
-            "soc0": vehicle.soc0 if vehicle.soc0 is not None else np.nan}
+    """The vehicle columns of a trip's statistics (:func:`dray.datasets.summary.vehicle_summary`:
+    mass, body, pack, SoC and the truck's parameters)."""
+    from dray.datasets.summary import vehicle_summary
+
+    return vehicle_summary(vehicle)
 
 
 def trip_features(route, weather, vehicle, as_frame: bool = True):

@@ -216,7 +216,7 @@ def trip_features(spec: FleetSpec, trips: pd.DataFrame, empty, top_kg: float) ->
         st.update({k: float(v[t.day - 1]) for k, v in w.items()})
         st.update(vehicle, gross_mass_kg=empty.gross_mass_kg + p)
         stats.append(st)
-    return from_stats(pd.DataFrame(stats), spec.truck)
+    return from_stats(pd.DataFrame(stats), spec.powertrain)
 
 
 PHYSICS_CHUNK = 256  # trips simulated per batch call (bounds the batch's weather grids)
@@ -268,7 +268,7 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
         trips["interval_low"] = trips["interval_high"] = energy  # no model: no interval
         trips["in_training_range"] = True
     else:
-        predictor = load_model(model, spec.truck, model_name)
+        predictor = load_model(model, spec.powertrain, model_name)
         X = trip_features(spec, trips, empty, top_kg)
         res = predictor.predict(X)
         unit = predictor.card["trip_unit"]

@@ -212,7 +212,8 @@ def _features(predictor: Predictor, points: pd.DataFrame, fixed: dict) -> pd.Dat
     base: dict[tuple, list[dict]] = {}
     rows = []
     for p in points.itertuples(index=False):
-        veh = make_vehicle(truck, config=str(fixed["config"]), payload_kg=float(p.payload_kg),
+        veh = make_vehicle(str(fixed.get("truck", truck)), config=str(fixed["config"]),
+                           payload_kg=float(p.payload_kg),
                            battery_kwh=float(p.battery_kwh) if ev else None,
                            soc0=float(p.soc0) if ev else None)
         key = (float(p.distance_km), float(p.temp_c))
@@ -265,10 +266,14 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
                  defaults: dict | None = None, strict: bool = False) -> LookupTable:
     """Predict every grid point (and every cell centre, to measure the interpolation error)."""
     from dray.datasets.vocabulary import Direction, Port
+    from dray.physics.library import truck_names
+
+    from .predict import model_truck
 
     Direction.check(direction)
     Port.check(port)
-    predictor = load_model(model, truck, model_name)
+    family, the_truck = model_truck(truck)  # any truck: its powertrain's model answers
+    predictor = load_model(model, family, model_name)
     truck = predictor.card["truck"]
     spec = parse_grid(None) if grid is None else grid
     given = dict(DEFAULT_INPUTS, **(defaults or {}))
@@ -286,14 +291,14 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
 
     wind, wind_from = typical_wind(load_port(port))
     fixed: dict[str, float | str] = {"port": port, "direction": direction, "config": config,
-                                     "wind_mps": wind, "wind_from_deg": wind_from}
+                                     "wind_mps": wind, "wind_from_deg": wind_from,
+                                     "truck": str(the_truck.source if the_truck.name not in
+                                                  truck_names() else the_truck.name)}
     for k, v in given.items():
         if k in axes or truck not in AXES[k][2]:
             continue
         if k == "battery_kwh" and v is None:
-            from dray.physics import load_truck
-
-            v = load_truck("electric").battery.default_size_kwh
+            v = the_truck.battery.default_size_kwh
         fixed[k] = float(v)
     points = _points(axes, fixed)
     X = _features(predictor, points, fixed)
@@ -424,8 +429,9 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
                    "direction": "outbound from the port or inbound to it",
                    "config": f"{', '.join(CONFIGS[:-1])} or {CONFIGS[-1]}",
                    "wind_mps": "the port's annual mean wind speed",
-                   "wind_from_deg": "the port's prevailing wind direction (speed-weighted)"
-                   }.get(k, AXES.get(k, ("", ""))[1])
+                   "wind_from_deg": "the port's prevailing wind direction (speed-weighted)",
+                   "truck": "the truck (library name or truck file) whose parameters the "
+                            "model reads"}.get(k, AXES.get(k, ("", ""))[1])
         ds.append([k, v, AXES[k][0] if k in AXES else FIXED_UNITS.get(k, ""), meaning])
     ds.append([])
     iv = card["interval"]

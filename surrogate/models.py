@@ -84,15 +84,52 @@ class GBMRegressor:
         booster = self.model_.booster_
         if self.best_iteration_ < booster.current_iteration():
             booster = self._trimmed_booster()
-        return onnxmltools.convert_lightgbm(
+        model = onnxmltools.convert_lightgbm(
             booster, initial_types=[("features", FloatTensorType([None, self.n_features_in_]))],
             target_opset=15, zipmap=False)
+        _float32_thresholds(model, booster)
+        return model
 
     def _trimmed_booster(self):
         import lightgbm as lgb
 
         text = self.model_.booster_.model_to_string(num_iteration=self.best_iteration_)
         return lgb.Booster(model_str=text)
+
+
+def _float32_thresholds(model, booster) -> None:
+    """Make the ONNX trees split float32 inputs exactly as LightGBM does.
+
+    LightGBM compares ``x <= t`` with ``t`` a double (often the midpoint of two neighbouring
+    training values); the ONNX tree ensemble holds ``t`` as a float32, rounded to nearest.
+    When the rounding goes *up* onto a float32 value ``x`` itself, ``x`` takes the other branch
+    (seen: one of 5,000 trees flipped a leaf, 0.5 % off, at an air density of 1.3813776).
+    Each threshold is set to the largest float32 not above its double, for which
+    ``x32 <= t32`` holds exactly when ``x32 <= t``."""
+    dump = booster.dump_model()
+    thresholds: dict[tuple[int, int], list[float]] = {}
+    for k, tree in enumerate(dump["tree_info"]):
+        stack = [tree["tree_structure"]]
+        while stack:
+            node = stack.pop()
+            if "split_index" in node:
+                thresholds.setdefault((k, int(node["split_feature"])), []).append(
+                    float(node["threshold"]))
+                stack += [node["left_child"], node["right_child"]]
+    for node in model.graph.node:
+        if node.op_type != "TreeEnsembleRegressor":
+            continue
+        attrs = {a.name: a for a in node.attribute}
+        trees, feats = attrs["nodes_treeids"].ints, attrs["nodes_featureids"].ints
+        modes, values = attrs["nodes_modes"].strings, attrs["nodes_values"].floats
+        for i, mode in enumerate(modes):
+            if mode != b"BRANCH_LEQ":
+                continue
+            t32 = np.float32(values[i])
+            for t in thresholds.get((trees[i], feats[i]), ()):
+                if np.float32(t) == t32 and float(t32) > t:
+                    values[i] = float(np.nextafter(t32, np.float32(-np.inf)))
+                    break
 
 
 class MLPRegressor:

@@ -28,12 +28,12 @@ _MODELS: dict = {}
 def model_truck(truck, *, allow_files: bool = True) -> tuple[str, object]:
     """(model family, loaded truck) of the truck a surrogate is asked about.
 
-    The shipped models are trained on the study's two reference trucks; a truck is answered
-    by the model of its powertrain only if it *is* that reference truck (same parameter
-    values: a library alias or a file holding only ``base = "electric"``).  Any other truck
-    is refused, naming what is missing, rather than answered with the reference's model.
-    ``allow_files=False`` (the service) accepts library names only."""
-    from dray.physics.errors import DrayUsageError, ModelError
+    One model per powertrain answers for any truck through its parameters (drag area, masses,
+    power, pack, tyres: the features of :data:`dray.datasets.summary.TRUCK_COLUMNS`); a truck
+    whose parameters lie outside the model's training envelope is answered with a warning and
+    a widened interval (refused with ``strict``).  ``allow_files=False`` (the service) accepts
+    library names only."""
+    from dray.physics.errors import DrayUsageError
     from dray.physics.library import is_path
     from dray.physics.simulate import _truck
 
@@ -41,29 +41,7 @@ def model_truck(truck, *, allow_files: bool = True) -> tuple[str, object]:
         raise DrayUsageError(f"truck '{truck}': give a library truck name (dray trucks list), "
                              "not a file")
     t = _truck(truck)
-    if t.digest != _truck(t.powertrain).digest:
-        raise ModelError(
-            f"no surrogate model for truck '{t.name}': the models are trained on the study's "
-            f"reference trucks (electric, diesel) and '{t.name}' differs from the reference "
-            f"{t.powertrain} truck in {_differences(truck, t.powertrain)}; simulate it with "
-            f"'dray simulate --truck {truck}' (surrogates across trucks need models trained on "
-            "a design that spans them)")
     return t.powertrain, t
-
-
-def _differences(truck, reference: str, most: int = 3) -> str:
-    """The first physical values in which a truck differs from a reference truck."""
-    from dray.physics.library import read_truck
-    from dray.physics.params import physical_values
-
-    a = physical_values(read_truck(truck).data)
-    b = physical_values(read_truck(reference).data)
-    keys = [k for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)
-            and not (isinstance(a.get(k), int | float) and isinstance(b.get(k), int | float)
-                     and float(a[k]) == float(b[k]))]
-    shown = ", ".join(keys[:most]) + (f" and {len(keys) - most} more" if len(keys) > most
-                                      else "")
-    return shown or "its parameter values"
 
 
 def _cached_model(model, truck, name):
@@ -165,14 +143,20 @@ def predict(route, *, truck: str = "electric", payload_kg: float | None = None,
             day_type: str | None = None, wind_mps: float = 0.0, wind_from_deg: float = 0.0,
             air_density: float | None = None, pressure_pa: float | None = None,
             model: str | Path | None = None, model_name: str | None = None,
-            strict: bool = False, compare_physics: bool = False) -> list[dict]:
-    """Predict one or more trips; ``route`` is a path (file or folder) or a Route."""
+            strict: bool = False, compare_physics: bool = False,
+            tyre_class: str | None = None, start: str = "cold") -> list[dict]:
+    """Predict one or more trips; ``route`` is a path (file or folder) or a Route.
+
+    ``truck`` is any library truck or truck file (its model is its powertrain's);
+    ``tyre_class`` (EU label A..E) and ``start`` (cold | warm) as in
+    :func:`dray.physics.make_vehicle`."""
     from dray.physics import Route, make_vehicle
 
     family, the_truck = model_truck(truck)
     key, unit = UNITS[family]
     veh = make_vehicle(the_truck, config=config, payload_kg=payload_kg,
-                       gross_mass_kg=gross_mass_kg, battery_kwh=battery_kwh, soc0=soc0)
+                       gross_mass_kg=gross_mass_kg, battery_kwh=battery_kwh, soc0=soc0,
+                       tyre_class=tyre_class, start=start)
     routes = [(route, [])] if isinstance(route, Route) else list(_routes(Path(route)))
     predictor = _cached_model(model, family, model_name)
     out = []

@@ -82,7 +82,8 @@ def evaluate(rows: pd.DataFrame, pred_trip: np.ndarray, baselines: dict[str, np.
            "baselines": {k: metrics(y, v) for k, v in baselines.items()}, "by": {}}
     groups = {"port": rows.port, "season": rows.season,
               "distance_band": band(rows.route_distance_km)}
-    for col in ("route_family", "weather_mode", "terminal_visit", "traffic"):
+    for col in ("route_family", "weather_mode", "terminal_visit", "traffic", "truck",
+                "truck_variant", "tyre_class", "start"):
         if col in rows.columns:
             groups[col] = rows[col]
     for gname, g in groups.items():
@@ -95,7 +96,15 @@ def evaluate(rows: pd.DataFrame, pred_trip: np.ndarray, baselines: dict[str, np.
 
 
 def truck_rows(df: pd.DataFrame, truck: str) -> pd.DataFrame:
-    d = df[(df.truck == truck) & df.completed & ~df.stuck]
+    """The completed trips of powertrain ``truck`` (electric or diesel: every library truck
+    and scaled truck of it) with a positive energy.  A trip down a long descent can end with
+    more energy regenerated than drawn (a net battery energy <= 0, 2 of 14,000 electric trips
+    of the default design): the models' log target cannot hold it, and a percentage error
+    means nothing there."""
+    from dray.datasets.design import powertrains
+
+    per = TARGETS[truck][0]
+    d = df[(powertrains(df.truck) == truck) & df.completed & ~df.stuck & (df[per] > 0)]
     return d.reset_index(drop=True)
 
 
@@ -162,7 +171,8 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
         cover = np.mean(inside)
         ev["coverage_by"] = {}
         for g, col in (("distance_band", band(rows.route_distance_km)),
-                       *((c, rows[c]) for c in ("route_family", "weather_mode")
+                       *((c, rows[c]) for c in ("route_family", "weather_mode", "truck",
+                                                "truck_variant")
                          if c in rows.columns)):
             col = col.to_numpy()
             ev["coverage_by"][g] = {str(v): float(inside[col == v].mean())

@@ -234,40 +234,51 @@ def test_trucks_list_json_names_every_truck_and_body(tmp_path):
 
 
 # ------------------------------------------------------------------------- surrogate
-def test_the_surrogate_refuses_a_truck_it_was_not_trained_on(tmp_path):
-    from dray.physics.errors import ModelError
+def test_the_surrogate_answers_any_truck_through_its_parameters(tmp_path):
+    """One model per powertrain: a library truck and a user's truck file are answered through
+    their parameters, close to the full simulator; a file that *is* the reference truck gets
+    the reference's answer; a truck far outside the training trucks is warned about."""
+    from dray.physics.errors import ModelError, OutOfRangeError
     from dray.surrogate.predict import predict
 
     route = EXAMPLES / "savannah_port_to_i16_warehouse.geojson"
-    other = next(n for n in truck_names() if n not in REFERENCE)
-    with pytest.raises(ModelError, match=rf"no surrogate model for truck '{other}'"):
-        predict(route, truck=other, temp_c=10.0)
+    ref = predict(route, truck="electric", temp_c=10.0, compare_physics=True)[0]
+    tesla = predict(route, truck="tesla_semi", temp_c=10.0, compare_physics=True)[0]
+    assert tesla["physics"] < ref["physics"]  # 0.55 of the drag, 3 t lighter
+    assert tesla["energy_kwh"] < ref["energy_kwh"]
+    for r in (ref, tesla):
+        assert abs(r["difference_pct"]) < 5.0, r
+        assert not any("outside" in w for w in r["warnings"]), r["warnings"]
     f = tmp_path / "tweaked.toml"
-    f.write_text('base = "electric"\n[aero]\ncd_factor = { value = 0.9, source = "x" }\n')
-    with pytest.raises(ModelError, match="no surrogate model for truck 'tweaked'"):
-        predict(route, truck=str(f), temp_c=10.0)
+    f.write_text('base = "electric"\n[aero]\ncd_factor = { value = 0.85, source = "x" }\n')
+    tw = predict(route, truck=str(f), temp_c=10.0, compare_physics=True)[0]
+    assert tw["truck"] == "tweaked" and tw["energy_kwh"] < ref["energy_kwh"]
+    assert abs(tw["difference_pct"]) < 5.0, tw
     same = tmp_path / "same.toml"
     same.write_text('base = "electric"\n')
     a = predict(route, truck=str(same), temp_c=10.0)[0]
-    b = predict(route, truck="electric", temp_c=10.0)[0]
-    assert a["energy_kwh"] == b["energy_kwh"] and a["truck"] == "same"
+    assert a["energy_kwh"] == ref["energy_kwh"] and a["truck"] == "same"
+    odd = tmp_path / "odd.toml"
+    odd.write_text('base = "electric"\n[aero]\ncd_factor = { value = 1.6, source = "x" }\n'
+                   'frontal_area_m2 = { value = 14.0, source = "x" }\n')
+    w = predict(route, truck=str(odd), temp_c=10.0)[0]
+    assert any("drag_area_m2" in m and "outside" in m for m in w["warnings"]), w["warnings"]
+    with pytest.raises(OutOfRangeError, match="drag_area_m2"):
+        predict(route, truck=str(odd), temp_c=10.0, strict=True)
     with pytest.raises(ModelError, match="'dry_van_53ft' is not among them"):
         predict(route, truck="electric", config="dry_van_53ft", temp_c=10.0)
 
 
 @pytest.mark.slow
-def test_predict_and_fleet_refuse_a_library_truck_without_a_model():
+def test_predict_and_fleet_answer_for_a_library_truck():
     other = next(n for n in truck_names() if n not in REFERENCE)
-    for args in (["predict", str(EXAMPLES / "savannah_port_to_i16_warehouse.geojson"),
-                  "--truck", other],
-                 ["fleet", "--truck", other, "--trucks", "2"]):
-        r = run_dray(*args)
-        assert r.returncode == 1 and "Traceback" not in r.stderr
-        assert f"no surrogate model for truck '{other}'" in r.stderr, r.stderr
-    assert "--physics" in r.stderr  # the fleet's way to any truck
-    r = run_dray("fleet", "--truck", other, "--trucks", "1", "--annual-miles", "5000",
-                 "--physics")
-    assert r.returncode == 0 and "Energy by the full simulator" in r.stdout, r.stderr
+    r = run_dray("predict", str(EXAMPLES / "savannah_port_to_i16_warehouse.geojson"),
+                 "--truck", other, "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.splitlines()[0])["truck"] == other
+    r = run_dray("fleet", "--truck", other, "--trucks", "2", "--annual-miles", "5000")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert other in r.stdout
 
 
 def test_standard_duty_range_uses_the_usable_window(tmp_path):

@@ -1,0 +1,105 @@
+"""Scaled trucks: a library truck (or a truck file) with its drag, tractor mass and power scaled.
+
+The designed experiments draw trucks *between* the library's makes and models: the surrogate
+then learns energy as a function of the parameters a truck file holds (drag area, tractor mass,
+power, pack, tyres) instead of the names of a few trucks, and answers for a user's truck
+whose parameters lie inside that span (its training envelope says when they do not).
+
+A scaled truck is the truck file's merged data with a few values multiplied, built and checked
+by the same loader as any truck file (every physical range, the truck-as-a-whole checks):
+
+- ``drag``: the cab's drag factor ``aero.cd_factor`` [1] (the combination's drag area is
+  ``cd0(body) x cd_factor x frontal area``);
+- ``mass``: the tractor's own mass (the diesel's curb mass; the electric's mass without pack,
+  the pack's mass still following from its cells);
+- ``power``: the machine's size at the same technology.  Electric: every motor's peak and
+  continuous power and torque by ``power``; its loss coefficients so that the losses at the same
+  *relative* load scale with the machine (copper ``/ power``, iron, windage and fixed
+  ``x power``: losses ``= power x`` the original's at ``power x`` the torque, the usual
+  efficiency-map scaling of ADVISOR and FASTSim).  Diesel: the full-load torque curve, rated
+  power and displacement by ``power`` (same mean effective pressures, so the same Willans
+  efficiency at the same relative load and friction per displacement) and the gearbox's
+  input-torque rating with them.
+
+The scaled truck's name records the factors (``electric*drag0.800*mass1.000*power1.200``); its
+digest differs from the original's unless every factor is 1.
+"""
+
+from __future__ import annotations
+
+import copy
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError, check_range
+
+SCALE_RANGES = {"drag": (0.3, 2.0), "mass": (0.5, 2.0), "power": (0.3, 3.0)}
+
+_SCALED = {
+    "drag": {"both": [("aero", "cd_factor", 1)]},
+    "mass": {"diesel": [("vehicle", "tractor_curb_mass_kg", 1)],
+             "electric": [("vehicle", "tractor_mass_without_pack_kg", 1)]},
+    "power": {"electric": [("motor", "peak_power_kw", 1), ("motor", "peak_torque_nm", 1),
+                           ("motor", "continuous_power_kw", 1),
+                           ("motor", "continuous_torque_nm", 1),
+                           ("motor", "loss_copper_w_per_nm2", -1),
+                           ("motor", "loss_iron_w_per_rads15", 1),
+                           ("motor", "loss_windage_w_per_rads3", 1),
+                           ("motor", "loss_fixed_w", 1)],
+              "diesel": [("engine", "full_load_torque_nm", 1), ("engine", "rated_power_kw", 1),
+                         ("engine", "displacement_l", 1),
+                         ("transmission", "input_torque_max_nm", 1)]},
+}
+
+
+def scaled_name(name: str, drag: float = 1.0, mass: float = 1.0, power: float = 1.0) -> str:
+    """The name of a scaled truck (the original name when every factor is 1)."""
+    if drag == 1.0 and mass == 1.0 and power == 1.0:
+        return name
+    return f"{name}*drag{drag:.3f}*mass{mass:.3f}*power{power:.3f}"
+
+
+def scaled_truck(truck: str | Path, *, drag: float = 1.0, mass: float = 1.0,
+                 power: float = 1.0):
+    """The truck ``truck`` (library name or file) with drag, tractor mass and power scaled
+    (factors [1], see the module); loaded once per set of factors (rounded to 1e-3)."""
+    for key, value in (("drag", drag), ("mass", mass), ("power", power)):
+        check_range(f"{key} scale", value, *SCALE_RANGES[key])
+    return _scaled(str(truck), round(float(drag), 3), round(float(mass), 3),
+                   round(float(power), 3))
+
+
+@lru_cache(maxsize=256)
+def _scaled(truck: str, drag: float, mass: float, power: float):
+    from .library import Merged, read_truck
+    from .params import _build
+
+    m = read_truck(truck)
+    data = copy.deepcopy(m.data)
+    kind = _leaf_value(data["vehicle"]["powertrain"])
+    for key, factor in (("drag", drag), ("mass", mass), ("power", power)):
+        if factor == 1.0:
+            continue
+        items = _SCALED[key].get("both", []) + _SCALED[key].get(kind, [])
+        for sec, name, exponent in items:
+            _scale(data, sec, name, factor ** exponent, f"{key} x{factor:g}")
+    scaled = Merged(scaled_name(m.name, drag, mass, power), m.path, data, list(m.chain),
+                    dict(m.origin))
+    try:
+        return _build(scaled)
+    except ParameterError as exc:
+        raise ParameterError(f"truck {m.name} scaled by drag {drag:g}, mass {mass:g}, power "
+                             f"{power:g}: {exc}") from None
+
+
+def _leaf_value(leaf: Any) -> Any:
+    return leaf.get("value") if isinstance(leaf, dict) else leaf
+
+
+def _scale(data: dict, sec: str, key: str, factor: float, why: str) -> None:
+    leaf = data[sec][key]
+    value = _leaf_value(leaf)
+    new = [float(x) * factor for x in value] if isinstance(value, list) else float(value) * factor
+    source = leaf.get("source", "") if isinstance(leaf, dict) else ""
+    data[sec][key] = {"value": new, "source": f"scaled ({why}) from: {source}"}
