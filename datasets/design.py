@@ -297,10 +297,17 @@ def powertrains(trucks: pd.Series) -> pd.Series:
     return trucks.map({t: powertrain(t) for t in trucks.unique()})
 
 
-def design_table(spec: Spec) -> pd.DataFrame:
-    """The runs of ``spec``: one row per trip with every factor (continuous in SI units)."""
+def _sobol(d: int, n: int, seed: int, stream: int) -> np.ndarray:
+    """``n`` points of a scrambled ``d``-dimensional Sobol sequence seeded by (seed, stream):
+    the next power of two is drawn (Sobol's balance properties) and its first n points used."""
     from scipy.stats import qmc
 
+    sob = qmc.Sobol(d=d, scramble=True, seed=np.random.default_rng([seed, stream]))
+    return sob.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+
+
+def design_table(spec: Spec) -> pd.DataFrame:
+    """The runs of ``spec``: one row per trip with every factor (continuous in SI units)."""
     rng = np.random.default_rng([spec.seed, 11])
     n = spec.n
     cols: dict[str, Any] = {"run_id": np.arange(n, dtype=np.int64)}
@@ -322,18 +329,14 @@ def design_table(spec: Spec) -> pd.DataFrame:
     if uniform:
         cols["uniform_wind_from_deg"] = np.random.default_rng([spec.seed, 13]).uniform(
             0.0, 360.0, n)
-    sob = qmc.Sobol(d=len(cont), scramble=True, seed=np.random.default_rng([spec.seed, 12]))
-    # draw the next power of two (Sobol's balance properties) and use the first n points
-    u = sob.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+    u = _sobol(len(cont), n, spec.seed, 12)
     for j, k in enumerate(cont):
         lo, hi = spec.factors[k]["range"]
         cols[f"{k}_u" if k != "soc0" else k] = u[:, j] if k != "soc0" else lo + (hi - lo) * u[:, j]
         if k != "soc0":
             cols[f"{k}_lo"], cols[f"{k}_hi"] = lo, hi
     if uniform:  # their own Sobol sequence: the other factors' draws stay as they were
-        su = qmc.Sobol(d=len(uniform), scramble=True,
-                       seed=np.random.default_rng([spec.seed, 14]))
-        uu = su.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+        uu = _sobol(len(uniform), n, spec.seed, 14)
         for j, k in enumerate(uniform):
             lo, hi = spec.factors[k]["range"]
             x = uu[:, j]
@@ -342,9 +345,7 @@ def design_table(spec: Spec) -> pd.DataFrame:
             cols[k] = lo + (hi - lo) * x
     scales = [k for k in SCALE_DEFAULTS if k in spec.factors]
     if scales:  # their own Sobol sequence too
-        ss = qmc.Sobol(d=len(scales), scramble=True,
-                       seed=np.random.default_rng([spec.seed, 15]))
-        us = ss.random_base2(int(np.ceil(np.log2(max(n, 2)))))[:n]
+        us = _sobol(len(scales), n, spec.seed, 15)
         for j, k in enumerate(scales):
             lo, hi = spec.factors[k]["range"]
             cols[k] = lo + (hi - lo) * us[:, j]

@@ -104,20 +104,19 @@ def vehicle_summary(vehicle) -> dict:
 
 def truck_summary(vehicle) -> dict:
     """The truck parameter columns of a vehicle (:data:`TRUCK_COLUMNS`)."""
+    from dray.physics.params import top_gear_ratio
     from dray.physics.tyre import label_crr
 
     t = vehicle.truck
     body = vehicle.road.configs[vehicle.config]
     r = t.vehicle.wheel_radius_m
+    total = top_gear_ratio(t)
     if t.powertrain == "electric":
-        g = t.gearbox
-        total = float(np.min(g.ratios)) * g.final_drive_ratio * g.wheel_end_ratio
         power = t.motor.count * t.motor.peak_power_kw
         cell = t.cell.cell
         volts = t.battery.series * cell.energy_nominal_wh / cell.capacity_ah
         displacement = np.nan
     else:
-        total = float(np.min(t.transmission.ratios)) * t.transmission.final_drive_ratio
         power = t.engine.rated_power_kw
         volts = np.nan
         displacement = t.engine.displacement_l

@@ -391,18 +391,20 @@ def physical_values(data: dict) -> dict[str, object]:
             for k, leaf in sec.items()}
 
 
-def top_speed_mps(truck: DieselTruck | ElectricTruck) -> float:
-    """Road speed at the machine's speed limit in top gear [m/s] (the gear set's reach)."""
-    r = truck.vehicle.wheel_radius_m
+def top_gear_ratio(truck: DieselTruck | ElectricTruck) -> float:
+    """Machine-to-wheel reduction in top gear [1]: gearbox x final drive (x wheel ends)."""
     if isinstance(truck, ElectricTruck):
         g = truck.gearbox
-        total = float(np.min(g.ratios)) * g.final_drive_ratio * g.wheel_end_ratio
-        rpm = truck.motor.max_speed_rpm
-    else:
-        t = truck.transmission
-        total = float(np.min(t.ratios)) * t.final_drive_ratio
-        rpm = float(truck.engine.full_load_speed_rpm[-1])
-    return rpm * 2.0 * np.pi / 60.0 / total * r
+        return float(np.min(g.ratios)) * g.final_drive_ratio * g.wheel_end_ratio
+    t = truck.transmission
+    return float(np.min(t.ratios)) * t.final_drive_ratio
+
+
+def top_speed_mps(truck: DieselTruck | ElectricTruck) -> float:
+    """Road speed at the machine's speed limit in top gear [m/s] (the gear set's reach)."""
+    rpm = (truck.motor.max_speed_rpm if isinstance(truck, ElectricTruck)
+           else float(truck.engine.full_load_speed_rpm[-1]))
+    return rpm * 2.0 * np.pi / 60.0 / top_gear_ratio(truck) * truck.vehicle.wheel_radius_m
 
 
 def check_truck(truck: DieselTruck | ElectricTruck, road: RoadLoad | None = None) -> None:
