@@ -247,6 +247,18 @@ class Predictor:
                 msgs.append(range_message(f, col[bad][0]))
         return msgs
 
+    def row_range_warnings(self, X: pd.DataFrame | dict) -> list[list[str]]:
+        """Per row: a warning for each of its features outside the training range (or not
+        finite)."""
+        out: list[list[str]] = [[] for _ in range(_column(X, "route_distance_km").size)]
+        for f in self.card["features"]:
+            col = _column(X, f["name"])
+            bad = ((col < f["train_min"] - 1e-9) | (col > f["train_max"] + 1e-9)
+                   | ~np.isfinite(col))
+            for i in np.flatnonzero(bad):
+                out[i].append(range_message(f, col[i]))
+        return out
+
     def in_range(self, X: pd.DataFrame | dict) -> np.ndarray:
         """Per row: every feature finite and inside the model's training range."""
         ok = np.ones(_column(X, "route_distance_km").size, dtype=bool)
@@ -291,9 +303,10 @@ class Predictor:
             raise ModelError(f"model '{self.name}' needs feature(s) {', '.join(missing)} that "
                              "this version of dray does not compute; retrain it with "
                              f"'{self.card.get('rebuild', 'dray surrogate train')}'")
-        warn = self.check_ranges(X)
-        if warn and strict:
-            raise OutOfRangeError(warn[0] + " (--strict refuses extrapolation)")
+        warn = self.row_range_warnings(X)
+        if strict and any(warn):
+            raise OutOfRangeError(next(w for w in warn if w)[0] +
+                                  " (--strict refuses extrapolation)")
         lo, hi, env_msgs = self.interval_rel(X)
         if strict and any(env_msgs):
             raise OutOfRangeError(next(m for m in env_msgs if m) +
@@ -302,7 +315,8 @@ class Predictor:
         trip = per * _column(X, "route_distance_km") / 100.0
         return {"per_100km": per, "energy": trip, "interval_low": trip * (1.0 + lo),
                 "interval_high": trip * (1.0 + hi),
-                "warnings": [warn + ([m] if m else []) for m in env_msgs]}
+                "warnings": [w + ([m] if m else []) for w, m in zip(warn, env_msgs,
+                                                                    strict=True)]}
 
     def interval_rel(self, X) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """The interval's relative bounds per trip (its stratum's, widened outside the training

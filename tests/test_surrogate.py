@@ -352,3 +352,19 @@ def test_surrogate_month_without_port_is_refused():
 
     with pytest.raises(DrayUsageError, match="give --port too"):
         predict(TACOMA, month=1)
+
+
+def test_surrogate_range_warnings_belong_to_their_own_rows():
+    """A batch with one trip outside the training range: only that trip is warned about."""
+    pred = load_model(None, "electric")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DrayWarning)
+        X = trip_features(read_geojson(TACOMA), Weather(temp_c=10.0),
+                          make_vehicle("electric", payload_kg=12_000.0), as_frame=False)
+    lim = {f["name"]: (f["train_min"], f["train_max"]) for f in pred.card["features"]}
+    batch = {k: np.repeat(v, 3) for k, v in X.items()}
+    batch["temp_mean_c"] = batch["temp_mean_c"].copy()
+    batch["temp_mean_c"][1] = lim["temp_mean_c"][1] + 5.0
+    w = pred.predict_arrays(batch)["warnings"]
+    assert w[0] == [] and w[2] == []
+    assert any(m.startswith("temp_mean_c = ") for m in w[1]), w[1]
