@@ -31,12 +31,43 @@ def train_cmd(
     holdout: Annotated[Path | None, typer.Option(help="Hold-out dataset folder (default: the "
                                                       "cached holdout spec when --data is not "
                                                       "given).")] = None,
+    adaptive: Annotated[bool, typer.Option(help="Adaptive design: simulate in rounds where an "
+                                                "ensemble disagrees most over a candidate pool "
+                                                "of the --spec design, then train on those "
+                                                "trips; the report adds the learning curve "
+                                                "against the one-shot design.")] = False,
+    budget: Annotated[int, typer.Option(help="Adaptive: trips to simulate.")] = 20_000,
+    rounds: Annotated[int, typer.Option(help="Adaptive: rounds.")] = 5,
+    target_mape: Annotated[float, typer.Option(help="Adaptive: stop early once both "
+                                                    "powertrains' hold-out MAPE reach this "
+                                                    "[%].")] = 1.5,
 ) -> None:
     """Train GBM and MLP models for both trucks, validate, export ONNX + cards + report."""
     from dray.surrogate.train import train
 
-    train(data=data, spec=spec, out=out, seed=seed, holdout=holdout, log=_log)
-    _log(f"wrote models, cards and report to {out}")
+    if not adaptive:
+        train(data=data, spec=spec, out=out, seed=seed, holdout=holdout, log=_log)
+        _log(f"wrote models, cards and report to {out}")
+        return
+    if data is not None:
+        raise DrayUsageError("--adaptive chooses its own trips from the --spec design; "
+                             "leave out --data")
+    from dray.datasets.build import read_dataset
+    from dray.surrogate.adaptive import adaptive_design, check_options
+    from dray.surrogate.train import cached_dataset
+
+    check_options(budget, rounds)
+    work = out / "adaptive"
+    if work.exists():
+        raise DrayUsageError(f"{work} exists: remove it or choose another --out")
+    ho_dir = holdout if holdout is not None else cached_dataset("holdout", log=_log)
+    adaptive_design(spec, budget, rounds, read_dataset(ho_dir), work, target_mape=target_mape,
+                    seed=seed, log=_log)
+    train(data=work / "data", spec=spec, out=out, seed=seed, holdout=ho_dir, log=_log,
+          rebuild=f"dray surrogate train --adaptive --spec {spec} --budget {budget} "
+                  f"--rounds {rounds} --target-mape {target_mape:g} --seed {seed} --out models")
+    _log(f"wrote models, cards and report to {out}; adaptive trips and learning curve in "
+         f"{work}")
 
 
 @surrogate_app.command("validate")

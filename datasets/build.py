@@ -58,10 +58,16 @@ PART_DIR = "parts"
 
 @dataclass(frozen=True)
 class PartitionTask:
+    """Runs ``start:stop`` of a spec's design (or the runs ``rows``, when given); with
+    ``simulate=False`` only their design factors and route, weather and vehicle statistics
+    (the surrogate's inputs: an adaptive design's candidates)."""
+
     spec_source: dict
     index: int
     start: int
     stop: int
+    rows: tuple[int, ...] = ()
+    simulate: bool = True
 
 
 # --------------------------------------------------------------------------- workers
@@ -180,7 +186,8 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
     from .design import _validate, powertrain
 
     spec = _validate(task.spec_source, "manifest")
-    runs = _design(spec).iloc[task.start:task.stop]
+    design = _design(spec)
+    runs = design.iloc[list(task.rows)] if task.rows else design.iloc[task.start:task.stop]
     scen, rows = [], []
     tv = runs["terminal_visit"] if "terminal_visit" in runs.columns else None
     has = set(runs.columns)
@@ -260,6 +267,8 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
         row.update(weather_summary(route, grid))
         rows.append(row)
         scen.append((veh, route, weather))
+    if not task.simulate:
+        return pd.DataFrame(rows)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DrayWarning)
         # a trip the pack cannot cover still gets its full energy: recharge and drive on

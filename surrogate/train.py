@@ -91,7 +91,7 @@ def _split(rows: pd.DataFrame, seed: int):
 
 
 def _card(name, family, truck, X, rows_train, interval, metrics, manifest, baselines, seed,
-          spec_name, envelope=None) -> dict:
+          spec_name, envelope=None, rebuild=None) -> dict:
     import dray
 
     per, unit, trip, trip_unit = TARGETS[truck]
@@ -110,7 +110,8 @@ def _card(name, family, truck, X, rows_train, interval, metrics, manifest, basel
                     "rows": int(len(rows_train)),
                     "hash": _manifest_hash(manifest)},
         "version": dray.__version__,
-        "rebuild": f"dray surrogate train --spec {spec_name} --seed {seed} --out models",
+        "rebuild": (rebuild
+                    or f"dray surrogate train --spec {spec_name} --seed {seed} --out models"),
         "libraries": _versions(family),
     }
 
@@ -139,10 +140,12 @@ def _versions(family: str) -> dict:
 
 def train(data: str | Path | None = None, spec: str = "default", out: str | Path = "models",
           seed: int = 0, holdout: str | Path | None = None,
-          log: Callable[[str], None] = print, families=FAMILIES, quick: bool = False) -> dict:
+          log: Callable[[str], None] = print, families=FAMILIES, quick: bool = False,
+          rebuild: str | None = None) -> dict:
     """Train, validate and export both families for both trucks; returns the report dict.
 
-    ``quick`` trains small models (fewer trees, epochs and ensemble members) for tests.
+    ``quick`` trains small models (fewer trees, epochs and ensemble members) for tests;
+    ``rebuild`` is the command the cards record (default: the ``--spec`` training's).
     """
     from dray.datasets.build import read_dataset, read_manifest
 
@@ -211,7 +214,7 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
             name = f"{truck}_{family}"
             card = _card(name, family, truck, X, rows.iloc[fit], interval,
                          {k: {kk: vv for kk, vv in v.items() if kk != "by"}
-                          for k, v in metrics.items()}, man, base, seed, spec, envelope)
+                          for k, v in metrics.items()}, man, base, seed, spec, envelope, rebuild)
             save_model(est.to_onnx(), card, out)
             _check_onnx(out, truck, name, X.iloc[test], est)
             index["models"].append(name)

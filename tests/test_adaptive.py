@@ -1,0 +1,54 @@
+"""Adaptive design (dray surrogate train --adaptive): rounds that simulate where an ensemble
+disagrees, the one-shot comparison on the same trips counts, and the learning-curve report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dray.datasets.build import build_dataset, read_dataset, read_manifest
+from dray.datasets.design import load_spec
+
+from .conftest import run_dray
+
+
+@pytest.mark.slow
+def test_adaptive_rounds_pick_new_trips_and_write_a_dataset_and_curve(tmp_path):
+    from dray.surrogate.adaptive import POOL_FACTOR, adaptive_design
+
+    build_dataset(load_spec("holdout", n=300), tmp_path / "ho")
+    ho = read_dataset(tmp_path / "ho")
+    res = adaptive_design("default", 600, 2, ho, tmp_path / "ad", quick=True, workers=2,
+                          log=lambda m: None)
+    a, o = res["curve"]["adaptive"], res["curve"]["one_shot"]
+    assert [p["trips"] for p in a] == [300, 600] == [p["trips"] for p in o]
+    assert a[0] == o[0]  # round 0 is the one-shot design's first trips: the same models
+    assert res["pool"] == POOL_FACTOR * 600
+    data = read_dataset(tmp_path / "ad" / "data")
+    assert read_manifest(tmp_path / "ad" / "data")["complete"]
+    assert len(data) == 600 and data.run_id.is_unique
+    first = set(range(300))
+    picked = set(data.run_id) - first
+    assert len(picked) == 300 and first <= set(data.run_id)
+    # the adaptive round chose differently from the design order (the one-shot's next trips)
+    assert picked != set(range(300, 600))
+    # one-shot trips not shared with the adaptive ones were simulated too
+    assert res["simulated_trips"] == 600 + len(set(range(300, 600)) - picked)
+    for p in a + o:
+        for truck in ("electric", "diesel"):
+            assert np.isfinite(p[truck][0]) and p[truck][0] > 0
+    rep = tmp_path / "ad" / "report"
+    assert (rep / "learning_curve.png").stat().st_size > 10_000
+    assert json.loads((rep / "learning_curve.json").read_text())["budget"] == 600
+    assert "| 600 |" in (rep / "learning_curve.md").read_text()
+
+
+def test_adaptive_bad_options_get_one_line_errors(tmp_path):
+    r = run_dray("surrogate", "train", "--adaptive", "--budget", "50", "--out",
+                 str(tmp_path / "m"))
+    assert r.returncode == 2 and "--budget 50 is outside the valid range 200..500000" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = run_dray("surrogate", "train", "--adaptive", "--data", str(tmp_path))
+    assert r.returncode == 2 and "leave out --data" in r.stderr
