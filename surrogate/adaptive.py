@@ -75,8 +75,8 @@ def _ensemble(rows: pd.DataFrame, truck: str, seed: int, quick: bool) -> list:
 
     X = from_stats(rows, truck)
     y = rows[TARGETS[truck][0]].to_numpy(float)
-    fit, cal, test = _split(rows, seed)
-    val = np.concatenate([cal, test])
+    fit, val, cal, test = _split(rows, seed)
+    val = np.concatenate([val, cal, test])  # early stopping only: no interval here
     out = []
     for m in range(MEMBERS):
         est = GBMRegressor(seed=seed + m, n_estimators=300 if quick else 3000,

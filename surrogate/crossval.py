@@ -70,11 +70,11 @@ def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", se
         if train_idx.size < 200 or held.sum() < 20:
             continue
         tr_rows = rows.iloc[train_idx].reset_index(drop=True)
-        fit, cal, _ = _split(tr_rows, seed)
-        cal = np.concatenate([cal, _])  # every trip not fitted on calibrates the interval
+        fit, val, cal, test = _split(tr_rows, seed)
+        cal = np.concatenate([cal, test])  # every trip not used in fitting calibrates
         Xt = X.iloc[train_idx].reset_index(drop=True)
         est = _estimator(family, seed, quick)
-        est.fit(Xt.iloc[fit], y[train_idx][fit], Xt.iloc[cal], y[train_idx][cal])
+        est.fit(Xt.iloc[fit], y[train_idx][fit], Xt.iloc[val], y[train_idx][val])
         rel = y[train_idx][cal] / est.predict(Xt.iloc[cal]) - 1.0
         interval = {"rel_low": float(np.quantile(rel, INTERVAL[0])),
                     "rel_high": float(np.quantile(rel, INTERVAL[1])),

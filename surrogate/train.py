@@ -77,17 +77,25 @@ def cached_dataset(spec_name: str, seed: int | None = None,
 
 
 def _split(rows: pd.DataFrame, seed: int):
+    """(fit, val, cal, test) row indices, split by road (both directions, both route
+    families and every weather of one road stay on one side): 80 % of the roads for
+    training, of which 15 % are held out and halved into ``val`` (early stopping) and ``cal``
+    (the conformal interval and the envelope threshold: trips no fitting decision has seen),
+    and 20 % for ``test``."""
     from sklearn.model_selection import GroupShuffleSplit
 
-    # one road (both directions, every weather) stays on one side of the split
-    family = rows.route_family if "route_family" in rows.columns else "port"
-    groups = rows.port + "/" + family + "/" + rows.route_index.astype(str)
+    # a route index is one road in every family (the router family exports the port
+    # generator's road of that index: same length, corridor and relief)
+    groups = rows.port + "/" + rows.route_index.astype(str)
     idx = np.arange(len(rows))
     tr, te = next(GroupShuffleSplit(1, test_size=0.2, random_state=seed).split(idx, groups=groups))
     g2 = groups.iloc[tr]
-    fit, cal = next(GroupShuffleSplit(1, test_size=0.15, random_state=seed + 1)
-                    .split(tr, groups=g2))
-    return tr[fit], tr[cal], te
+    fit, held = next(GroupShuffleSplit(1, test_size=0.15, random_state=seed + 1)
+                     .split(tr, groups=g2))
+    g3 = g2.iloc[held]
+    val, cal = next(GroupShuffleSplit(1, test_size=0.5, random_state=seed + 2)
+                    .split(held, groups=g3))
+    return tr[fit], tr[held[val]], tr[held[cal]], te
 
 
 def _card(name, family, truck, X, rows_train, interval, metrics, manifest, baselines, seed,
@@ -177,7 +185,7 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
         per, unit, trip, trip_unit = TARGETS[truck]
         X = from_stats(rows, truck)
         y = rows[per].to_numpy(float)
-        fit, cal, test = _split(rows, seed)
+        fit, val, cal, test = _split(rows, seed)
         base = Baselines().fit(rows.iloc[fit], truck)
         envelope = fit_envelope(X.iloc[fit], X.iloc[cal], list(X.columns))
         best = None
@@ -189,13 +197,13 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
             else:
                 est = (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
                        else MLPRegressor(seed=seed))
-            est.fit(X.iloc[fit], y[fit], X.iloc[cal], y[cal])
-            rel = y[cal] / est.predict(X.iloc[cal]) - 1.0
+            est.fit(X.iloc[fit], y[fit], X.iloc[val], y[val])  # early stopping on val
+            rel = y[cal] / est.predict(X.iloc[cal]) - 1.0  # calibrated on unseen cal trips
             interval = {"level": INTERVAL[1] - INTERVAL[0],
                         "rel_low": float(np.quantile(rel, INTERVAL[0])),
                         "rel_high": float(np.quantile(rel, INTERVAL[1])),
-                        "method": "split conformal on route-grouped calibration trips, per "
-                                  "stratum (distance band x stop points; "
+                        "method": "split conformal on route-grouped calibration trips "
+                                  "(not used for early stopping), per stratum (distance band x stop points; "
                                   "dray.surrogate.export.interval_stratum)",
                         "strata_km": list(STRATA_KM),
                         "strata": stratified_interval(X.iloc[cal], rel, *INTERVAL)}
