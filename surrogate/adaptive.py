@@ -228,6 +228,9 @@ def learning_curve_report(result: dict, out: Path) -> None:
              f"{result['members']} gradient-boosted models, target MAPE "
              f"{result['target_mape']:g} %; {result['simulated_trips']:,} trips simulated in "
              f"all (both designs), {result['seconds']:.0f} s", "",
+             f"made by `dray surrogate train --adaptive --spec {result['spec']} --budget "
+             f"{result['budget']} --rounds {result['rounds']} --target-mape "
+             f"{result['target_mape']:g}` (its first part: the rounds and this report)", "",
              "| trips | electric adaptive MAPE % (P95) | electric one-shot | diesel adaptive | "
              "diesel one-shot |", "|---|---|---|---|---|"]
     for a, o in zip(result["curve"]["adaptive"], result["curve"]["one_shot"], strict=True):
