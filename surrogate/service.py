@@ -231,6 +231,8 @@ class _FastPredict:
         if not log_per[0] < _LOG_MAX:  # exp would overflow (or NaN): FastAPI's route says so
             return None
         per = float(np.exp(log_per)[0])  # as Predictor.predict_per_100km
+        if not per > 0.0:  # exp underflowed to 0: no answer either (FastAPI's route says so)
+            return None
         dist = vals[fm.i_dist]
         trip = per * dist / 100.0
         lo, hi = interval_bounds(fm.interval, {"route_distance_km": x[fm.i_dist:fm.i_dist + 1],
@@ -384,8 +386,9 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
             msgs += [str(w) for w in caught]
             name, gross = r.name, veh.gross_mass_kg
         res = {k: v[0] for k, v in m.predict_arrays(X, strict=t.strict).items()}
-        if not all(math.isfinite(res[k]) for k in ("per_100km", "energy", "interval_low",
-                                                         "interval_high")):
+        if not (all(math.isfinite(res[k]) for k in ("per_100km", "energy", "interval_low",
+                                                          "interval_high"))
+                and res["per_100km"] > 0.0):  # exp over- or underflowed
             raise HTTPException(422, "the prediction is not a finite number (inputs far outside "
                                      f"the training ranges: {'; '.join(res['warnings'])})")
         return {"route": name, "truck": the_truck.name, key: float(res["energy"]),
