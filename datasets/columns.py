@@ -34,9 +34,11 @@ glossary.document(
     ("traffic", "-", "traffic on the route's arterials: free_flow (as posted) or typical (the "
                      "HHDDT transient mode's speed, stops and idling; dray.physics.traffic)"),
     ("terminal_min", "min", "time inside the terminal, in-gate to out-gate (0 without a visit)"),
-    ("route_family", "-", "route family: port (the port generator) or router (a router's export "
-                          "of the same roads: no stop points, limits from road classes, "
-                          "DEM-sampled elevation; dray.datasets.families)"),
+    ("route_family", "-", "route family (dray.datasets.families): port (the port generator), "
+                          "router (a router's export of the same roads: no stop points, limits "
+                          "from road classes, DEM-sampled elevation), cycle (the road of a drive "
+                          "cycle derived from the reference cycles) or telematics (a recorded "
+                          "1 Hz GPS track; the hold-out design's family never trained on)"),
     ("weather_mode", "-", "climate (the port's representative day along the route) or uniform "
                           "(one temperature and wind for the whole trip)"),
     ("truck",),

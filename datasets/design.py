@@ -56,9 +56,10 @@ CATEGORICAL["terminal_visit"] = ["none", "median", "sampled"]
 # urban traffic on the arterials: as posted, or the HHDDT transient statistics
 # (dray.physics.traffic)
 CATEGORICAL["traffic"] = ["free_flow", "typical"]
-# the route family (dray.datasets.families): the port generator, or a router's export of the
-# same roads (no stop points, limits from road classes, DEM-sampled elevation)
-CATEGORICAL["route_family"] = ["port", "router"]
+# the route family (dray.datasets.families): the port generator, a router's export of the
+# same roads (no stop points, limits from road classes, DEM-sampled elevation), the road of a
+# derived drive cycle, or a recorded GPS track (telematics: the hold-out's unseen family)
+CATEGORICAL["route_family"] = ["port", "router", "cycle", "telematics"]
 # weather: the port's climatology along the route (a representative day), or one uniform
 # temperature and wind for the whole trip (what --temp-c gives), drawn from wide ranges
 CATEGORICAL["weather"] = ["climate", "uniform"]

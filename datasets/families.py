@@ -9,19 +9,33 @@
     river bridges.  The relief is the port's corridor (named places, bridges, hills): a
     router's view of the same roads.
 
+``cycle``
+    the road a drive cycle describes: a trip assembled from pieces of the reference cycles
+    (EPA Phase 2 transient, 55 and 65 mph cruises, a measured line-haul trace), each derived
+    (speeds scaled, driven backwards, grade scaled or a rolling grade added), read as a road
+    the way ``dray predict cycle.csv`` reads a cycle (:func:`dray.physics.route.cycle_route`):
+    posted limits from the trace's speeds, a stop with its dwell at each standstill.
+
+``telematics``
+    a truck's recorded GPS track as a telematics platform exports it: a fix every second,
+    the receiver's altitude error, jitter while standing, map-matched limits, no stop
+    points.  The training design never draws it: it is the validation's held-out family.
+
 Each family is a pure function of (port, RouteSpec): the same spec gives the same file.
 """
 
 from __future__ import annotations
 
 import math
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from .ports import PORTS, Port
 from .routes import RouteSpec, _corridor, _elevation
 
-FAMILIES = ("port", "router")
+FAMILIES = ("port", "router", "cycle", "telematics")
 
 # OSM road classes a router returns on a drayage trip, with the maxspeed it most often
 # carries there [mph] (the reader's route_defaults.toml when a feature has none)
@@ -33,6 +47,10 @@ MAXSPEED_SHARE = 0.7  # share of router LineStrings tagged with a maxspeed
 def family_geojson(port: Port, spec: RouteSpec) -> dict:
     if spec.family == "router":
         return router_geojson(port, spec)
+    if spec.family == "cycle":
+        return cycle_geojson(port, spec)
+    if spec.family == "telematics":
+        return telematics_geojson(port, spec)
     raise ValueError(f"unknown route family {spec.family!r}; valid: {', '.join(FAMILIES)}")
 
 
@@ -130,3 +148,246 @@ def router_geojson(port: Port, spec: RouteSpec) -> dict:
                            "generator": "dray.datasets.families.router_geojson"},
             "features": feats}
 
+
+# --------------------------------------------------------------------------- cycle family
+# The reference drive cycles a trip is assembled from (physics/data/cycles, BSD-3 from NREL
+# T3CO) and how often each is drawn.  The 6 % gradeability trace is a test, not a duty: left out.
+CYCLE_PIECES = {"EPA_Ph2_transient": 0.35, "EPA_Ph2_urban_highway_55mph": 0.25,
+                "EPA_Ph2_rural_interstate_65mph": 0.25, "C8_LineHaul_Lammert": 0.15}
+CYCLE_SPEED_SCALE = (0.8, 1.05)  # a derived cycle's speeds x this (its time axis kept)
+CYCLE_GRADE_SCALE = (-1.2, 1.2)  # a graded cycle's grade x this (negative: the hill reversed)
+CYCLE_ADDED_GRADE = (0.0, 0.03)  # amplitude of the rolling grade a flat cycle may be given
+CYCLE_LIMIT_STEP_KPH = 5.0  # posted limits of the cycle's road, to the nearest 5 km/h
+CYCLE_MIN_SECTION_M = 200.0  # shorter limit sections join the one before
+CYCLE_VERTEX_M = 50.0  # vertex spacing of the written road
+
+
+def _reference_cycles() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(speed [m/s], grade) of the reference cycles at 1 Hz, read once per process."""
+    hit = _CYCLES.get("ref")
+    if hit is None:
+        from dray.physics import read_cycle
+
+        folder = resources.files("dray.physics") / "data" / "cycles"
+        hit = {}
+        for n in CYCLE_PIECES:
+            c = read_cycle(Path(str(folder / f"{n}.csv")))
+            hit[n] = (np.maximum(c.speed_mps, 0.0), c.grade)
+        _CYCLES["ref"] = hit
+    return hit
+
+
+_CYCLES: dict[str, dict] = {}
+
+
+def derived_cycle(rng: np.random.Generator, dist_m: float):
+    """A drive cycle of at least ``dist_m`` assembled from pieces of the reference cycles, each
+    derived: speeds scaled, driven forwards or backwards (the grade's sign then flips), its grade
+    scaled (or, on a flat cycle, a rolling grade added), a window of the long line-haul trace;
+    a standstill of 5-60 s between pieces."""
+    from dray.physics import DriveCycle
+
+    ref = _reference_cycles()
+    names = list(CYCLE_PIECES)
+    p = np.array([CYCLE_PIECES[n] for n in names])
+    v_parts, g_parts, used = [], [], []
+    total = 0.0
+    while total < dist_m:
+        name = names[rng.choice(len(names), p=p / p.sum())]
+        v, g = ref[name]
+        if v.size > 3600:  # the line-haul trace: a window of 10-60 min
+            w = int(rng.uniform(600.0, 3600.0))
+            i0 = int(rng.integers(0, v.size - w))
+            v, g = v[i0:i0 + w], g[i0:i0 + w]
+        if rng.uniform() < 0.5:
+            v, g = v[::-1], -g[::-1]
+        f_v = rng.uniform(*CYCLE_SPEED_SCALE)
+        v = v * f_v
+        if np.any(g != 0.0):
+            g = g * rng.uniform(*CYCLE_GRADE_SCALE)
+        elif rng.uniform() < 0.5:
+            lam = rng.uniform(1000.0, 5000.0)  # [m] along the piece
+            s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
+            g = rng.uniform(*CYCLE_ADDED_GRADE) * np.sin(2 * math.pi * s / lam
+                                                         + rng.uniform(0, 2 * math.pi))
+        pause = int(rng.uniform(5.0, 60.0))
+        v_parts += [v, np.zeros(pause)]
+        g_parts += [g, np.zeros(pause)]
+        used.append(f"{name} x{f_v:.2f}")
+        total += float(np.sum(v))
+    v, g = np.concatenate(v_parts), np.concatenate(g_parts)
+    return DriveCycle(np.arange(v.size, dtype=float), v, g, name="derived cycle",
+                      metadata={"pieces": used})
+
+
+def _limit_sections(s: np.ndarray, limit_mps: np.ndarray) -> list[tuple[float, float, float]]:
+    """(start_m, end_m, limit_kph) runs of a road's limit, rounded to CYCLE_LIMIT_STEP_KPH, with
+    runs shorter than CYCLE_MIN_SECTION_M joined to the one before."""
+    kph = np.maximum(np.round(limit_mps * 3.6 / CYCLE_LIMIT_STEP_KPH) * CYCLE_LIMIT_STEP_KPH,
+                     CYCLE_LIMIT_STEP_KPH * 2)
+    cut = np.flatnonzero(np.diff(kph) != 0.0) + 1
+    runs = []
+    for a, b in zip(np.concatenate([[0], cut]), np.concatenate([cut, [s.size - 1]]), strict=True):
+        lo, hi, lim = float(s[a]), float(s[b]), float(kph[a])
+        if runs and (hi - lo < CYCLE_MIN_SECTION_M or runs[-1][2] == lim):
+            runs[-1] = (runs[-1][0], hi, runs[-1][2])
+        else:
+            runs.append((lo, hi, lim))
+    return [r for r in runs if r[1] > r[0]]
+
+
+def cycle_geojson(port: Port, spec: RouteSpec) -> dict:
+    """The road of a derived drive cycle of ``spec.distance_km`` as a route file: its limits (the
+    highest trace speed near each place, :func:`dray.physics.route.cycle_route`) posted as
+    LineString sections, its standstills as stop points with their dwell, its grade as the
+    elevation, laid along one of the port's corridors (for the weather and the wind)."""
+    from dray.physics.route import cycle_route
+
+    rng = np.random.default_rng([spec.seed, PORTS.index(port.name), spec.index, 31])
+    dist = spec.distance_km * 1000.0
+    cycle = derived_cycle(rng, dist)
+    road = cycle_route(cycle)
+    corridor = _corridor(rng, port)
+    s = np.append(np.arange(0.0, dist, CYCLE_VERTEX_M), dist)
+    z = np.interp(s, road.distance_m, road.elevation_m)
+    z = z - z.min() + max(float(corridor.trend_m(np.array([0.0]))[0]), 0.0)
+    lon, lat = _straight_polyline(rng, port, corridor, s)
+    feats = []
+    for lo, hi, lim in _limit_sections(road.distance_m[road.distance_m <= dist],
+                                       road.speed_limit_mps[road.distance_m <= dist]):
+        i0 = int(np.searchsorted(s, lo - 1e-6))
+        i1 = min(int(np.searchsorted(s, hi)), s.size - 1)
+        coords = [[round(float(lon[i]), 6), round(float(lat[i]), 6), round(float(z[i]), 2)]
+                  for i in range(i0, max(i1, i0 + 1) + 1)]
+        feats.append({"type": "Feature", "properties": {"speed_limit_kph": lim},
+                      "geometry": {"type": "LineString", "coordinates": coords}})
+    for pos, dwell in zip(road.stop_distance_m, road.stop_dwell_s, strict=True):
+        if pos >= dist - CYCLE_VERTEX_M:
+            continue
+        i = int(np.clip(np.searchsorted(s, pos), 0, s.size - 1))
+        feats.append({"type": "Feature",
+                      "properties": {"stop": "stop", "dwell_s": round(float(dwell), 1)},
+                      "geometry": {"type": "Point", "coordinates": [round(float(lon[i]), 6),
+                                                                    round(float(lat[i]), 6)]}})
+    return {"type": "FeatureCollection", "name": f"{spec.route_id}_outbound",
+            "properties": {"synthetic": True, "port": port.name, "route_id": spec.route_id,
+                           "direction": "outbound", "seed": spec.seed, "family": "cycle",
+                           "distance_km": round(spec.distance_km, 3),
+                           "corridor": corridor.title, "cycle_pieces": cycle.metadata["pieces"],
+                           "generator": "dray.datasets.families.cycle_geojson"},
+            "features": feats}
+
+
+# --------------------------------------------------------------------------- telematics family
+# A truck's recorded GPS track as a fleet-telematics platform exports it: a fix every second
+# (dense in town, 20-30 m apart on the highway, repeated with the receiver's jitter while the
+# truck stands), the receiver's altitude (GPS vertical error: a slow wander of a few metres
+# and a fast scatter below that), a map-matched posted limit on most sections, no stop points.
+# The training design never draws this family: it is the held-out family of the validation.
+TELEMATICS_CLASSES = {"service": 15.0, "secondary": 35.0, "primary": 45.0, "trunk": 55.0,
+                      "motorway": 65.0}  # [mph] the map-matched posted limit
+MPH_MPS = 0.44704
+TELEMATICS_LIMIT_SHARE = 0.85  # sections whose export carries the map-matched limit
+GPS_WANDER_M = (2.0, 6.0)  # standard deviation of the slow altitude error [m]
+GPS_WANDER_S = 120.0  # its correlation time [s]
+GPS_SCATTER_M = (0.1, 0.6)  # the fix-to-fix altitude scatter [m]
+GPS_JITTER_M = 0.7  # horizontal scatter of the fixes of a standing truck [m]
+
+
+def _telematics_sections(rng: np.random.Generator, dist_m: float) -> list[tuple[float, str]]:
+    """(length_m, road class) of a recorded trip: out of the yard, arterials, then highway with
+    interchanges if long enough, and arterials to the customer."""
+    yard = min(0.05 * dist_m, rng.uniform(200.0, 900.0))
+    out = min(0.3 * dist_m, rng.uniform(1000.0, 10_000.0))
+    last = min(0.2 * dist_m, rng.uniform(500.0, 6000.0))
+    rest = dist_m - yard - out - last
+    secs = [(yard, "service"), (out, str(rng.choice(["primary", "secondary"])))]
+    s = 0.0
+    while s < rest - 1.0:
+        seg = min(rest - s, rng.uniform(3000.0, 80_000.0) if rest > 5000.0 else rest)
+        secs.append((seg, str(rng.choice(["motorway", "trunk", "primary"], p=[0.6, 0.25, 0.15]))
+                     if rest > 5000.0 else "primary"))
+        s += seg
+    secs.append((last, str(rng.choice(["secondary", "primary"]))))
+    return [x for x in secs if x[0] > 1.0]
+
+
+def _recorded_speed(rng: np.random.Generator, secs) -> tuple[np.ndarray, np.ndarray]:
+    """Distance [m] and class index of each 1 Hz fix of a truck driving ``secs``: the limit
+    times a driver's own share, comfortable accelerations, standstills at urban junctions."""
+    ends = np.cumsum([x[0] for x in secs])
+    classes = [x[1] for x in secs]
+    share = rng.uniform(0.85, 1.0)
+    acc, dec = rng.uniform(0.25, 0.6), rng.uniform(0.5, 1.0)
+    s, v, out_s, out_k = 0.0, 0.0, [], []
+    next_stop = rng.uniform(300.0, 1500.0)
+    stand = 0
+    while s < ends[-1]:
+        k = min(int(np.searchsorted(ends, s, side="right")), len(secs) - 1)
+        urban = classes[k] in ("service", "secondary", "primary")
+        target = TELEMATICS_CLASSES[classes[k]] * MPH_MPS * share
+        if stand > 0:
+            stand -= 1
+            v = 0.0
+        elif urban and s >= next_stop - 0.5 * v * v / dec:  # braking for the junction
+            v = max(v - dec, 0.0)
+            if v == 0.0:
+                if rng.uniform() < 0.4:
+                    stand = int(rng.uniform(10.0, 90.0))
+                next_stop = s + rng.uniform(300.0, 1500.0)
+        else:
+            v = min(v + acc, target) if v < target else max(v - dec, target)
+            if not urban:
+                next_stop = max(next_stop, s + rng.uniform(300.0, 1500.0))
+            v = max(v, 1.0)
+        s += v
+        out_s.append(min(s, ends[-1]))
+        out_k.append(k)
+    return np.asarray(out_s), np.asarray(out_k)
+
+
+def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
+    """A recorded GPS track of a trip of ``spec.distance_km`` from the port (deterministic)."""
+    rng = np.random.default_rng([spec.seed, PORTS.index(port.name), spec.index, 37])
+    dist = spec.distance_km * 1000.0
+    corridor = _corridor(rng, port)
+    secs = _telematics_sections(rng, dist)
+    s, k = _recorded_speed(rng, secs)
+    s_u = np.unique(s)  # a standing truck's fixes share their place
+    z = np.interp(s, s_u, _elevation(rng, port, corridor, s_u))
+    # the receiver's altitude error: an Ornstein-Uhlenbeck wander plus the fix-to-fix scatter
+    a = math.exp(-1.0 / GPS_WANDER_S)
+    sig = rng.uniform(*GPS_WANDER_M)
+    e = np.empty(s.size)
+    e[0] = rng.normal(0.0, sig)
+    kick = rng.normal(0.0, sig * math.sqrt(1.0 - a * a), s.size)
+    for i in range(1, s.size):
+        e[i] = a * e[i - 1] + kick[i]
+    z = z + e + rng.normal(0.0, rng.uniform(*GPS_SCATTER_M), s.size)
+    lon, lat = _straight_polyline(rng, port, corridor, s)
+    standing = np.concatenate([[False], np.diff(s) < 0.01])
+    jit = rng.normal(0.0, GPS_JITTER_M, (2, s.size)) * standing
+    lat = lat + jit[0] / 110_574.0
+    lon = lon + jit[1] / (111_320.0 * np.cos(np.radians(lat)))
+    feats = []
+    cut = np.concatenate([[0], np.flatnonzero(np.diff(k) != 0) + 1, [s.size]])
+    for a0, b0 in zip(cut[:-1], cut[1:], strict=True):
+        cls = secs[int(k[a0])][1]
+        props = {}
+        if rng.uniform() < TELEMATICS_LIMIT_SHARE:
+            props["speed_limit_mph"] = TELEMATICS_CLASSES[cls]
+        else:
+            props["highway"] = cls
+        i0 = max(int(a0) - 1, 0)  # sections share their joint fix
+        coords = [[round(float(lon[i]), 6), round(float(lat[i]), 6), round(float(z[i]), 1)]
+                  for i in range(i0, int(b0))]
+        if len(coords) >= 2:
+            feats.append({"type": "Feature", "properties": props,
+                          "geometry": {"type": "LineString", "coordinates": coords}})
+    return {"type": "FeatureCollection", "name": f"{spec.route_id}_outbound",
+            "properties": {"synthetic": True, "port": port.name, "route_id": spec.route_id,
+                           "direction": "outbound", "seed": spec.seed, "family": "telematics",
+                           "distance_km": round(spec.distance_km, 3),
+                           "corridor": corridor.title, "fix_interval_s": 1.0,
+                           "generator": "dray.datasets.families.telematics_geojson"},
+            "features": feats}
