@@ -4,9 +4,10 @@ Layout of a dataset folder::
 
     manifest.json              spec, seed, code version, parameter hashes, partitions
     parts/part-00000.parquet   one row per trip (factors, route/weather stats, results)
-    routes/<port>/<route>_<direction>.geojson   every route of the design
+    routes/<port>/<route>_<direction>.geojson   every road a trip of the design drives
 
-Runs are cut into fixed partitions; each partition is simulated in one batch
+Runs are cut into fixed partitions (the design ordered by road: a partition's trips share
+few roads, :func:`partition_rows`); each partition is simulated in one batch
 (in this process, a local process pool, or on a Dask cluster) and written
 atomically (temporary file + rename) by the coordinating process, which then
 rewrites the manifest atomically.  A killed build rerun with ``resume=True``
@@ -411,19 +412,37 @@ def _prepare_out(out: Path, spec: Spec, resume: bool) -> dict[int, dict]:
     return keep
 
 
-def _write_routes(out: Path, spec: Spec) -> None:
-    families = ["port"] if spec.route_files else sorted(
-        set(spec.factors.get("route_family", {"levels": ["port"]})["levels"]))
-    for port_name in sorted(set(spec.factors["port"]["levels"])):
-        folder = out / "routes" / port_name
-        folder.mkdir(parents=True, exist_ok=True)
-        for k, d, fam in ((k, d, fam) for k in sorted(set(spec.factors["route"]["levels"]))
-                          for d in sorted(set(spec.factors["direction"]["levels"]))
-                          for fam in families):
-            _port, rs, obj = design_route_geojson(spec, port_name, int(k), d, fam)
-            f = folder / f"{rs.route_id}_{d}.geojson"
-            if not f.exists():
-                _atomic_bytes(f, geojson_text(obj).encode())
+def _route_keys(design: pd.DataFrame) -> pd.DataFrame:
+    fam = (design.route_family if "route_family" in design.columns
+           else pd.Series("port", index=design.index))
+    return pd.DataFrame({"port": design.port, "family": fam, "route": design.route,
+                         "direction": design.direction})
+
+
+def partition_rows(design: pd.DataFrame, size: int) -> list[np.ndarray]:
+    """The design rows of each partition: the design ordered by road (port, route family,
+    route, direction, then design order) and cut every ``size`` rows, so that a partition's
+    trips share few roads and a worker generates and reads each road about once (a design
+    spreads its trips over thousands of roads; in design order every trip of a partition would
+    be on a road of its own)."""
+    k = _route_keys(design)
+    order = np.lexsort((np.arange(len(design)), k.direction.astype(str).to_numpy(),
+                        k.route.to_numpy(), k.family.astype(str).to_numpy(),
+                        k.port.astype(str).to_numpy()))
+    return [order[i:i + size] for i in range(0, len(order), size)]
+
+
+def _write_routes(out: Path, spec: Spec, design: pd.DataFrame) -> None:
+    """The route file of every road a trip of the design drives (each once)."""
+    keys = _route_keys(design).drop_duplicates()
+    for port_name, fam, k, d in keys.itertuples(index=False):
+        folder = out / "routes" / str(port_name)
+        _port, rs, obj = design_route_geojson(spec, str(port_name), int(k), str(d),
+                                              "port" if spec.route_files else str(fam))
+        f = folder / f"{rs.route_id}_{d}.geojson"
+        if not f.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            _atomic_bytes(f, geojson_text(obj).encode())
 
 
 def _die_with_parent() -> None:
@@ -468,15 +487,15 @@ def build_dataset(spec: Spec, out: str | Path, *, workers: int = 1, scheduler: s
 
 def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
     keep = _prepare_out(out, spec, resume)
-    n_parts = int(np.ceil(spec.n / spec.partition_size))
-    tasks = [PartitionTask(spec.source, i, i * spec.partition_size,
-                           min(spec.n, (i + 1) * spec.partition_size))
+    design = _design(spec)
+    chunks = partition_rows(design, spec.partition_size)
+    n_parts = len(chunks)
+    tasks = [PartitionTask(spec.source, i, 0, 0, tuple(int(x) for x in chunks[i]))
              for i in range(n_parts) if i not in keep]
     execution = {"scheduler": scheduler or "local", "workers": workers}
     parts = dict(keep)
     _atomic_bytes(out / "manifest.json",
                   (json.dumps(_manifest(spec, parts, n_parts, execution), indent=1) + "\n").encode())
-    _write_routes(out, spec)
     done_rows = sum(p["rows"] for p in parts.values())
     session = 0
     if progress:
@@ -494,6 +513,11 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
         if progress:
             progress(done_rows, spec.n, session)
 
+    if client is not None or (workers > 1 and len(tasks) > 1):
+        routes = _Background(_write_routes, out, spec, design)  # while the workers simulate
+    else:
+        _write_routes(out, spec, design)
+        routes = None
     if client is not None:
         _run_dask(client, tasks, finished)
     elif workers <= 1 or len(tasks) <= 1:
@@ -509,7 +533,33 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
             futs = {pool.submit(simulate_partition, t): t for t in tasks}
             for f in as_completed(futs):
                 finished(futs[f], f.result())
+    if routes is not None:
+        routes.join()
     return read_manifest(out)
+
+
+class _Background:
+    """Run ``fn(*args)`` in a thread of this process; :meth:`join` waits and re-raises its
+    error (the coordinating process writes route files while it waits for the workers)."""
+
+    def __init__(self, fn, *args) -> None:
+        import threading
+
+        self.error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                fn(*args)
+            except BaseException as exc:  # noqa: BLE001 - re-raised by join
+                self.error = exc
+
+        self.thread = threading.Thread(target=run, daemon=True)
+        self.thread.start()
+
+    def join(self) -> None:
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
 
 
 def _dask_client(address: str):
@@ -536,7 +586,8 @@ def _run_dask(client, tasks: list[PartitionTask], finished) -> None:
 
 
 def read_dataset(path: str | Path) -> pd.DataFrame:
-    """All rows of a dataset folder (partitions in order), checked against the manifest."""
+    """All rows of a dataset folder in design order (``run_id``), checked against the
+    manifest."""
     import io
 
     out = Path(path)

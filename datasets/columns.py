@@ -69,6 +69,9 @@ glossary.document(
     "dataset.route",
     ("route_distance_km", "km", "route length"),
     ("elevation_gain_m", "m", "sum of the climbs along the route"),
+    ("elevation_gain_1km_m", "m", "sum of the climbs of the elevation averaged over 1 km (the "
+                                  "long-wave relief, without shorter bumps and DEM or GPS "
+                                  "noise; dray.datasets.summary.long_wave_gain_m)"),
     ("elevation_loss_m", "m", "sum of the descents along the route"),
     ("net_elevation_m", "m", "elevation at the end minus at the start"),
     ("max_elevation_m", "m", "highest elevation of the route"),

@@ -42,6 +42,11 @@ FAMILIES = ("port", "router", "cycle", "telematics")
 _CLASS_MPH = {"service": (15.0,), "tertiary": (30.0, 35.0), "secondary": (35.0, 40.0),
               "primary": (40.0, 45.0), "trunk": (55.0, 60.0), "motorway": (65.0, 70.0)}
 MAXSPEED_SHARE = 0.7  # share of router LineStrings tagged with a maxspeed
+# sample-to-sample noise of a router's elevation [m] (log-uniform between): from a lidar DEM
+# (USGS 3DEP, decimetres) to an SRTM-class one (RMSE 5-8 m against GPS survey points, partly
+# correlated between neighbouring samples: Gorokhovich & Voustianiouk 2006, Remote Sens.
+# Environ. 104, 409-415; Apeh et al. 2019, J. Geogr. Inf. Syst. 11, 125-137)
+DEM_NOISE_M = (0.02, 3.0)
 
 
 def family_geojson(port: Port, spec: RouteSpec) -> dict:
@@ -125,7 +130,7 @@ def router_geojson(port: Port, spec: RouteSpec) -> dict:
         h, half = rng.uniform(5.0, 15.0), rng.uniform(100.0, 300.0)
         z = z + h * np.clip(1.0 - np.abs(s - pos) / half, 0.0, 1.0)
         pos += rng.uniform(5000.0, 30_000.0)
-    z = z + rng.normal(0.0, rng.uniform(0.02, 0.5), s.size)  # DEM noise (smoothed to noisy)
+    z = z + rng.normal(0.0, math.exp(rng.uniform(*np.log(DEM_NOISE_M))), s.size)  # DEM noise
     lon, lat = _straight_polyline(rng, port, corridor, s)
     feats = []
     start = 0.0

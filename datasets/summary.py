@@ -13,6 +13,22 @@ from dray.physics.route import Route
 HIGHWAY_KPH = 88.0  # 55 mph and above counts as highway
 
 
+LONG_WAVE_M = 1000.0  # the relief a climb counts in elevation_gain_1km_m: averaged over 1 km
+
+
+def long_wave_gain_m(route: Route, window_m: float = LONG_WAVE_M) -> float:
+    """Total climb [m] of the route's elevation averaged over ``window_m`` (a moving mean on the
+    route's grid): the long-wave relief.  Shorter bumps (overpasses, the noise of a DEM or a
+    GPS receiver) add to the total climb, but a heavy truck rides over most of them on its
+    momentum (its speed head v^2 / 2g is about 30 m at 90 km/h); their climb is the difference."""
+    from scipy.ndimage import uniform_filter1d
+
+    n = max(1, int(round(window_m / route.ds_m)))
+    z = uniform_filter1d(route.elevation_m.astype(np.float64), n, mode="nearest")
+    dz = np.diff(z)
+    return float(np.sum(dz[dz > 0]))
+
+
 def route_summary(route: Route) -> dict[str, float]:
     s = route.distance_m
     ds = np.diff(s)
@@ -40,6 +56,7 @@ def route_summary(route: Route) -> dict[str, float]:
         "distance_km": km,
         "elevation_gain_m": float(np.sum(dz[dz > 0])),
         "elevation_loss_m": float(-np.sum(dz[dz < 0])),
+        "elevation_gain_1km_m": long_wave_gain_m(route),
         "net_elevation_m": float(z[-1] - z[0]),
         "max_elevation_m": float(z.max()),
         "min_elevation_m": float(z.min()),

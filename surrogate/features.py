@@ -35,6 +35,9 @@ class Feature:
 _COMMON = [
     Feature("route_distance_km", "km", "route length", 1.0, 1000.0),
     Feature("elevation_gain_per_km", "m/km", "total climb divided by distance", 0.0, 100.0),
+    Feature("elevation_gain_1km_per_km", "m/km", "climb of the elevation averaged over 1 km "
+            "(long-wave relief: without bumps and DEM or GPS noise a truck rides over on its "
+            "momentum) divided by distance", 0.0, 100.0),
     Feature("elevation_loss_per_km", "m/km", "total descent divided by distance", 0.0, 100.0),
     Feature("net_elevation_per_km", "m/km", "(end - start elevation) / distance", -60.0, 60.0),
     Feature("max_elevation_m", "m", "highest point of the route", -100.0, 4000.0),
@@ -166,6 +169,7 @@ def from_stats(stats: pd.DataFrame | dict, truck: str, as_frame: bool = True):
     out = {
         "route_distance_km": km,
         "elevation_gain_per_km": f("elevation_gain_m") / km,
+        "elevation_gain_1km_per_km": f("elevation_gain_1km_m") / km,
         "elevation_loss_per_km": f("elevation_loss_m") / km,
         "net_elevation_per_km": f("net_elevation_m") / km,
         "max_elevation_m": f("max_elevation_m"),

@@ -1,11 +1,12 @@
 """``dray surrogate train``: datasets -> GBM + MLP per truck -> validation -> ONNX + cards + report.
 
-The training set is split by route (a test route, in both directions, never
-appears in training); a further route-grouped part of the training routes
-early-stops the models and calibrates the prediction interval (split
-conformal: empirical 5 % and 95 % quantiles of the relative error).  The
-models are then validated on the route-split test trips and on a separately
-built hold-out design (another seed: new routes, days and design points).
+The training set is split by road (a test road, in both directions and every route family,
+never appears in training); a further road-grouped part of the training roads early-stops
+the models, and the roads never fitted on calibrate the prediction interval (split
+conformal: empirical 5 % and 95 % quantiles of the relative error).  The models are then
+validated on the route-split test trips and on a separately built hold-out design (another
+seed: new roads, days and design points, and a route family the training never draws),
+per route family.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from dray.physics.vocabulary import Truck
 
 from .export import STRATA_KM, fit_envelope, stratified_interval
 from .features import FEATURES, TARGETS, from_stats
-from .validate import Baselines, evaluate, parity_plots, truck_rows
+from .validate import Baselines, evaluate, family_markdown, parity_plots, truck_rows
 
 FAMILIES = ("gbm", "mlp")
 INTERVAL = (0.05, 0.95)
@@ -79,9 +80,9 @@ def cached_dataset(spec_name: str, seed: int | None = None,
 def _split(rows: pd.DataFrame, seed: int):
     """(fit, val, cal, test) row indices, split by road (both directions, both route
     families and every weather of one road stay on one side): 80 % of the roads for
-    training, of which 15 % are held out and halved into ``val`` (early stopping) and ``cal``
-    (the conformal interval and the envelope threshold: trips no fitting decision has seen),
-    and 20 % for ``test``."""
+    training, of which 15 % are held out and halved into ``val`` (early stopping) and ``cal``,
+    and 20 % for ``test``.  The conformal interval and the envelope threshold come from
+    ``cal`` and ``test`` together: trips on roads no fitting decision has seen."""
     from sklearn.model_selection import GroupShuffleSplit
 
     # a route index is one road in every family (the router family exports the port
@@ -116,6 +117,8 @@ def _card(name, family, truck, X, rows_train, interval, metrics, manifest, basel
         "dataset": {"spec": manifest["spec"]["design"]["name"],
                     "spec_digest": manifest["spec_digest"], "seed": manifest["seed"],
                     "rows": int(len(rows_train)),
+                    "route_families": sorted(set(rows_train.get("route_family",
+                                                                pd.Series(["port"])))),
                     "hash": _manifest_hash(manifest)},
         "version": dray.__version__,
         "rebuild": (rebuild
@@ -187,7 +190,10 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
         y = rows[per].to_numpy(float)
         fit, val, cal, test = _split(rows, seed)
         base = Baselines().fit(rows.iloc[fit], truck)
-        envelope = fit_envelope(X.iloc[fit], X.iloc[cal], list(X.columns))
+        # the interval and the envelope threshold: every trip on a road no fitting decision saw
+        # (the calibration roads and the route-split test roads: 26 % of the roads)
+        conf = np.concatenate([cal, test])
+        envelope = fit_envelope(X.iloc[fit], X.iloc[conf], list(X.columns))
         best = None
         for family in families:
             t0 = time.perf_counter()
@@ -198,15 +204,16 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
                 est = (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
                        else MLPRegressor(seed=seed))
             est.fit(X.iloc[fit], y[fit], X.iloc[val], y[val])  # early stopping on val
-            rel = y[cal] / est.predict(X.iloc[cal]) - 1.0  # calibrated on unseen cal trips
+            rel = y[conf] / est.predict(X.iloc[conf]) - 1.0  # calibrated on unseen roads
             interval = {"level": INTERVAL[1] - INTERVAL[0],
                         "rel_low": float(np.quantile(rel, INTERVAL[0])),
                         "rel_high": float(np.quantile(rel, INTERVAL[1])),
-                        "method": "split conformal on route-grouped calibration trips "
-                                  "(not used for early stopping), per stratum (distance band x stop points; "
+                        "method": "split conformal on the trips of roads never fitted on nor "
+                                  "used for early stopping (calibration and route-split test "
+                                  "roads), per stratum (distance band x stop points; "
                                   "dray.surrogate.export.interval_stratum)",
                         "strata_km": list(STRATA_KM),
-                        "strata": stratified_interval(X.iloc[cal], rel, *INTERVAL)}
+                        "strata": stratified_interval(X.iloc[conf], rel, *INTERVAL)}
             km = rows.route_distance_km.to_numpy(float)
             te_rows = rows.iloc[test]
             metrics = {"route_split": evaluate(te_rows, est.predict(X.iloc[test]) * km[test] / 100,
@@ -245,6 +252,10 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     rep_dir.mkdir(exist_ok=True)
     parity_plots(plots, rep_dir)
     report["default"] = dict(index["default"])
+    if ho_path is not None:  # the exported models, as a user runs them: intervals included
+        from .validate import family_table, validate
+
+        report["families"] = [family_table(r) for r in validate(out, ho_path)]
     (rep_dir / "report.json").write_text(json.dumps(report, indent=1) + "\n")
     (rep_dir / "report.md").write_text(report_markdown(report))
     return report
@@ -290,6 +301,8 @@ def report_markdown(report: dict) -> str:
                             "construction, trained in seconds), chosen with `--model-name`"
                             if others else "the only family trained"))
         lines.append("")
+    if report.get("families"):
+        lines += family_markdown(report["families"])
     for m in report["models"]:
         lines.append(f"## {m['model']} ({m['family']}, {m['truck']}: trip {m['target']} "
                      f"[{m['unit']}])")

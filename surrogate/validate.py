@@ -177,6 +177,16 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
             col = col.to_numpy()
             ev["coverage_by"][g] = {str(v): float(inside[col == v].mean())
                                     for v in sorted(set(col.tolist()))}
+        trained = set(card["dataset"].get("route_families", ["port", "router"]))
+        fam = (rows.route_family if "route_family" in rows.columns
+               else pd.Series("port", index=rows.index)).to_numpy()
+        const = base.predict(rows)["constant"]
+        y = rows[TARGETS[truck][2]].to_numpy(float)
+        ev["families"] = [{"route_family": str(f), "trained": str(f) in trained,
+                           **metrics(y[fam == f], pred.energy.to_numpy()[fam == f]),
+                           "coverage": float(inside[fam == f].mean()),
+                           "constant_mape": metrics(y[fam == f], const[fam == f])["mape"]}
+                          for f in sorted(set(fam.tolist()))]
         ev.update({"model": name, "family": card["family"], "truck": truck,
                    "target": TARGETS[truck][2], "unit": TARGETS[truck][3],
                    "interval_coverage": float(cover),
@@ -194,6 +204,27 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
     return out
 
 
+def family_table(result: dict) -> dict:
+    """One model's hold-out figures per route family (from :func:`validate`'s result)."""
+    return {"model": result["model"], "truck": result["truck"],
+            "families": result.get("families", [])}
+
+
+def family_markdown(tables: list[dict]) -> list[str]:
+    lines = ["## Hold-out by route family", "",
+             "The exported models on the hold-out design's trips, by the route family of the "
+             "trip; a family the training design never drew is marked *held out*.", "",
+             "| model | route family | trained on | n | MAPE % | P95 % | 90 % interval coverage |"
+             " constant kWh/km (L/km) MAPE % |", "|---|---|---|--:|--:|--:|--:|--:|"]
+    for t in tables:
+        for f in t["families"]:
+            lines.append(f"| {t['model']} | {f['route_family']} | "
+                         f"{'yes' if f['trained'] else '*held out*'} | {f['n']} | "
+                         f"{f['mape']:.2f} | {f['p95_ape']:.2f} | {f['coverage'] * 100:.1f} % | "
+                         f"{f['constant_mape']:.1f} |")
+    return [*lines, ""]
+
+
 def validation_markdown(results: list[dict], data: str) -> str:
     lines = ["# dray surrogate validation", "", f"data: `{data}`", "",
              "| model | truck | n | MAPE % | P95 % | RMSE | R^2 | bias % | interval coverage | "
@@ -205,6 +236,7 @@ def validation_markdown(results: list[dict], data: str) -> str:
                      f"{r['bias']:+.2f} | {r['interval_coverage'] * 100:.0f} % | "
                      f"{b['constant']['mape']:.1f} | {b['link_level']['mape']:.1f} |")
     lines.append("")
+    lines += family_markdown([family_table(r) for r in results])
     for r in results:
         for g, levels in r["by"].items():
             cells = ", ".join(f"{k} {v['mape']:.2f} % (P95 {v['p95_ape']:.2f} %)"

@@ -11,7 +11,17 @@ import pytest
 
 from dray.datasets.build import build_dataset, read_dataset
 from dray.datasets.design import CALM_SHARE, design_table, load_spec
-from dray.datasets.families import MAXSPEED_SHARE, router_geojson
+from dray.datasets.families import (
+    CYCLE_PIECES,
+    CYCLE_SPEED_SCALE,
+    MAXSPEED_SHARE,
+    TELEMATICS_CLASSES,
+    TELEMATICS_LIMIT_SHARE,
+    cycle_geojson,
+    derived_cycle,
+    router_geojson,
+    telematics_geojson,
+)
 from dray.datasets.ports import PORTS, load_port
 from dray.datasets.routes import RouteSpec, route_geojson, to_route
 
@@ -63,7 +73,8 @@ def test_router_routes_are_deterministic_and_reverse_for_inbound():
 def test_design_spreads_trips_over_families_and_weather_modes():
     spec = load_spec("default", n=7000)
     df = design_table(spec)
-    for col, levels in (("route_family", {"port", "router"}), ("weather", {"climate", "uniform"})):
+    for col, levels in (("route_family", {"port", "router", "cycle"}),
+                        ("weather", {"climate", "uniform"})):
         counts = df[col].value_counts()
         assert set(counts.index) == levels and counts.max() - counts.min() <= 1
     t = df.uniform_temp_c
@@ -129,3 +140,129 @@ def test_dray_predict_takes_a_drive_cycle_and_compares_with_its_trace():
     assert out["physics"] == pytest.approx(sim.fuel_l, rel=1e-9)  # the trace, not its road
     assert any("drive cycle is answered as the road" in w for w in out["warnings"])
     assert abs(out["difference_pct"]) < 10.0
+
+
+def _family(fn, fam, port="savannah", i=0, km=60.0, seed=3):
+    return fn(load_port(port), RouteSpec(port, i, seed, km, fam))
+
+
+def _read(g):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return to_route(g)
+
+
+def test_derived_cycles_are_pieces_of_the_reference_cycles():
+    """Each piece is a reference cycle with its speeds scaled within CYCLE_SPEED_SCALE: the
+    derived trace never exceeds the fastest reference speed x the top factor, covers the asked
+    distance, and its distance per piece is the reference's x the piece's factor."""
+    from dray.physics import read_cycle
+
+    from .conftest import CYCLES
+
+    ref = {n: read_cycle(CYCLES / f"{n}.csv") for n in CYCLE_PIECES}
+    top = max(c.speed_mps.max() for c in ref.values())
+    for k in range(6):
+        c = derived_cycle(np.random.default_rng(k), 50_000.0)
+        assert c.distance_m >= 50_000.0
+        assert c.speed_mps.max() <= top * CYCLE_SPEED_SCALE[1] + 1e-9
+        assert np.all(c.speed_mps >= 0.0)
+        names = [p.rsplit(" x", 1)[0] for p in c.metadata["pieces"]]
+        assert set(names) <= set(CYCLE_PIECES)
+    # one piece alone (a distance shorter than any piece): a whole scaled reference cycle
+    c = derived_cycle(np.random.default_rng(1), 10.0)
+    (piece,) = c.metadata["pieces"]
+    name, f = piece.rsplit(" x", 1)
+    if name != "C8_LineHaul_Lammert":  # the line-haul trace gives a window, not the whole
+        assert c.distance_m == pytest.approx(float(f) * ref[name].distance_m, rel=0.01)
+
+
+def test_cycle_routes_post_the_traces_limits_and_stop_at_its_standstills():
+    for i in range(6):
+        g = _family(cycle_geojson, "cycle", "houston", i, 80.0)
+        lines = [f for f in g["features"] if f["geometry"]["type"] == "LineString"]
+        stops = [f for f in g["features"] if f["geometry"]["type"] == "Point"]
+        lims = np.array([f["properties"]["speed_limit_kph"] for f in lines])
+        assert np.all(np.mod(lims, 5.0) == 0.0) and lims.min() >= 10.0
+        assert lims.max() <= 115.0 * CYCLE_SPEED_SCALE[1] + 5.0
+        assert all(p["properties"]["dwell_s"] > 0 for p in stops)
+        r = _read(g)
+        assert r.length_m == pytest.approx(80e3, rel=0.01)
+        assert r.stop_distance_m.size == len(stops)
+        assert g["properties"]["cycle_pieces"]
+    a = _family(cycle_geojson, "cycle")
+    assert json.dumps(a) == json.dumps(_family(cycle_geojson, "cycle"))
+    assert json.dumps(a) != json.dumps(_family(cycle_geojson, "cycle", seed=4))
+
+
+def test_a_cycle_route_file_keeps_the_derived_traces_climb():
+    """The elevation written to the route file is the derived trace's grade integrated over its
+    distance: read back (and smoothed) by the route reader, the road climbs what the trace
+    climbs within 5 % on graded trips."""
+    checked = 0
+    for i in range(12):
+        spec = RouteSpec("houston", i, 3, 60.0, "cycle")
+        rng = np.random.default_rng([spec.seed, PORTS.index("houston"), spec.index, 31])
+        c = derived_cycle(rng, 60e3)  # the generator's first draw: its trace
+        v = c.speed_mps
+        s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
+        keep = s <= 60e3
+        rise = np.diff(s[keep]) * np.tan(np.arctan(c.grade[keep][1:]))
+        want = float(np.sum(np.maximum(rise, 0.0)))
+        if want < 50.0:
+            continue
+        r = _read(_family(cycle_geojson, "cycle", "houston", i, 60.0))
+        got = float(np.sum(np.maximum(np.diff(r.elevation_m), 0.0)))
+        assert got == pytest.approx(want, rel=0.05), i
+        checked += 1
+    assert checked >= 3
+
+
+def test_telematics_tracks_look_like_a_recorded_gps_track():
+    lines, tagged, spacing, standing = 0, 0, [], 0
+    for i in range(6):
+        g = _family(telematics_geojson, "telematics", "seattle_tacoma", i, 40.0)
+        assert all(f["geometry"]["type"] == "LineString" for f in g["features"])  # no stops
+        for f in g["features"]:
+            lines += 1
+            tagged += "speed_limit_mph" in f["properties"]
+            c = np.array(f["geometry"]["coordinates"])
+            d = np.hypot(np.diff(c[:, 0]) * 111_320 * np.cos(np.radians(c[1:, 1])),
+                         np.diff(c[:, 1]) * 110_574)
+            spacing += d.tolist()
+            standing += int(np.sum(d < 3.0))
+        r = _read(g)
+        assert r.stop_distance_m.size == 0
+        # the fixes' jitter adds a little distance, never less than the road
+        assert 40e3 * 0.995 <= r.length_m <= 40e3 * 1.04
+    top = max(TELEMATICS_CLASSES.values()) * 0.44704
+    assert np.max(spacing) <= top + 3 * 0.7 * 2  # a fix a second: at most the top speed apart
+    assert standing > 100  # the truck stood at junctions: fixes a few metres apart
+    assert tagged / lines == pytest.approx(TELEMATICS_LIMIT_SHARE, abs=0.25)
+
+
+def test_only_the_holdout_design_draws_the_telematics_family():
+    d = design_table(load_spec("default", n=3000))
+    h = design_table(load_spec("holdout"))
+    assert "telematics" not in set(d.route_family)
+    assert set(h.route_family) == {"port", "router", "cycle", "telematics"}
+
+
+def test_long_wave_gain_keeps_the_hill_and_drops_the_bumps():
+    """A 40 m hill over 4 km on a 10 km road with 2 m bumps every 200 m: the total climb counts
+    the bumps (the 30 off the hill alone add 60 m), the 1 km long-wave climb only the hill."""
+    from dray.datasets.summary import long_wave_gain_m
+    from dray.physics.route import Route
+
+    s = np.arange(0.0, 10_000.0 + 1.0, 10.0)
+    hill = 20.0 * (1.0 - np.cos(np.pi * np.clip((s - 3000.0) / 4000.0, 0.0, 1.0)))  # 0 -> 40 m
+    bumps = 1.0 - np.cos(2 * np.pi * s / 200.0)  # 0..2 m, 200 m wavelength
+    z = hill + bumps
+    g = np.arctan(np.gradient(z, s))
+    r = Route(s, z, g, np.full(s.size, 25.0), np.zeros(s.size))
+    dz = np.diff(z)
+    assert np.sum(dz[dz > 0]) >= 40.0 + 2.0 * 30 - 0.5
+    assert long_wave_gain_m(r) == pytest.approx(40.0, rel=0.03)
+    flat = Route(s, bumps, np.arctan(np.gradient(bumps, s)), np.full(s.size, 25.0),
+                 np.zeros(s.size))
+    assert long_wave_gain_m(flat) < 1.0  # of the 60 m the bumps climb
