@@ -24,10 +24,10 @@ from dray.files import atomic_write
 
 from .export import (
     Envelope,
+    conformal_interval,
     envelope_widening,
     fit_envelope,
     interval_bounds,
-    stratified_interval,
 )
 from .features import TARGETS, from_stats
 from .validate import Baselines, metrics, truck_rows
@@ -49,7 +49,7 @@ def _estimator(family: str, seed: int, quick: bool):
 def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", seed: int = 0,
                   quick: bool = False, log: Callable[[str], None] = print) -> list[dict]:
     """One result per level of ``by`` among the ``truck`` powertrain's trips of ``df``."""
-    from .train import _split
+    from .train import _split, families_of
 
     if by not in BY:
         from dray.physics.errors import DrayUsageError
@@ -76,9 +76,8 @@ def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", se
         est = _estimator(family, seed, quick)
         est.fit(Xt.iloc[fit], y[train_idx][fit], Xt.iloc[val], y[train_idx][val])
         rel = y[train_idx][cal] / est.predict(Xt.iloc[cal]) - 1.0
-        interval = {"rel_low": float(np.quantile(rel, INTERVAL[0])),
-                    "rel_high": float(np.quantile(rel, INTERVAL[1])),
-                    "strata": stratified_interval(Xt.iloc[cal], rel, *INTERVAL)}
+        interval = conformal_interval(Xt.iloc[cal], rel, families_of(tr_rows.iloc[cal]),
+                                      *INTERVAL)
         env = Envelope.of(fit_envelope(Xt.iloc[fit], Xt.iloc[cal], list(X.columns)))
         Xh = X.iloc[np.flatnonzero(held)]
         pred = est.predict(Xh) * km[held] / 100.0

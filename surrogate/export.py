@@ -121,19 +121,45 @@ def interval_stratum(X, edges_km=STRATA_KM) -> np.ndarray:
     return band * 2 + (_column(X, "stops_per_km") > 0.0).astype(int)
 
 
-def stratified_interval(X, rel: np.ndarray, lo_q: float, hi_q: float,
-                        min_n: int = 60) -> list[dict]:
+def _widest(rel: np.ndarray, groups: np.ndarray, lo_q: float, hi_q: float, min_n: int
+            ) -> tuple[float, float, dict[str, list[float]]]:
+    """The lowest ``lo_q`` and the highest ``hi_q`` quantile of ``rel`` over the groups with
+    ``min_n`` or more trips (all trips pooled when none has), and each group's pair."""
+    per = {str(g): [float(np.quantile(rel[groups == g], lo_q)),
+                    float(np.quantile(rel[groups == g], hi_q))]
+           for g in sorted(set(groups.tolist())) if np.sum(groups == g) >= min_n}
+    if not per:
+        return float(np.quantile(rel, lo_q)), float(np.quantile(rel, hi_q)), {}
+    return min(v[0] for v in per.values()), max(v[1] for v in per.values()), per
+
+
+def stratified_interval(X, rel: np.ndarray, lo_q: float, hi_q: float, min_n: int = 60,
+                        families: np.ndarray | None = None) -> list[dict]:
     """Split-conformal quantiles of the relative error ``rel`` per stratum (``min_n`` or more
-    calibration trips; a thinner stratum takes the pooled quantiles)."""
+    calibration trips; a thinner stratum takes the pooled quantiles).  With ``families`` (the
+    route family of each calibration trip) each family is calibrated on its own and the
+    stratum takes the widest of them: a trip's family is not known when predicting, and the
+    interval holds for the hardest."""
     st = interval_stratum(X)
+    fam = np.zeros(st.size, dtype=int) if families is None else np.asarray(families)
     out = []
     for k in range(2 * (len(STRATA_KM) + 1)):
         m = st == k
         if m.sum() >= min_n:
-            out.append({"stratum": k, "n": int(m.sum()),
-                        "rel_low": float(np.quantile(rel[m], lo_q)),
-                        "rel_high": float(np.quantile(rel[m], hi_q))})
+            lo, hi, per = _widest(rel[m], fam[m], lo_q, hi_q, min_n)
+            out.append({"stratum": k, "n": int(m.sum()), "rel_low": lo, "rel_high": hi,
+                        **({"by_family": per} if families is not None else {})})
     return out
+
+
+def conformal_interval(X, rel: np.ndarray, families: np.ndarray, lo_q: float, hi_q: float,
+                       min_n: int = 60) -> dict:
+    """A card's interval from calibration trips: relative-error quantiles per route family,
+    the widest of them pooled and per stratum (:func:`stratified_interval`)."""
+    lo, hi, per = _widest(rel, np.asarray(families), lo_q, hi_q, min_n)
+    return {"level": hi_q - lo_q, "rel_low": lo, "rel_high": hi, "by_family": per,
+            "strata_km": list(STRATA_KM),
+            "strata": stratified_interval(X, rel, lo_q, hi_q, min_n, np.asarray(families))}
 
 
 def interval_bounds(interval: dict, X) -> tuple[np.ndarray, np.ndarray]:

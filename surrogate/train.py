@@ -22,7 +22,7 @@ import pandas as pd
 
 from dray.physics.vocabulary import Truck
 
-from .export import STRATA_KM, fit_envelope, stratified_interval
+from .export import conformal_interval, fit_envelope
 from .features import FEATURES, TARGETS, from_stats
 from .validate import Baselines, evaluate, family_markdown, parity_plots, truck_rows
 
@@ -97,6 +97,13 @@ def _split(rows: pd.DataFrame, seed: int):
     val, cal = next(GroupShuffleSplit(1, test_size=0.5, random_state=seed + 2)
                     .split(held, groups=g3))
     return tr[fit], tr[held[val]], tr[held[cal]], te
+
+
+def families_of(rows: pd.DataFrame) -> np.ndarray:
+    """The route family of each trip (a dataset of user routes has the port family only)."""
+    if "route_family" in rows.columns:
+        return rows.route_family.astype(str).to_numpy()
+    return np.full(len(rows), "port")
 
 
 def _card(name, family, truck, X, rows_train, interval, metrics, manifest, baselines, seed,
@@ -205,15 +212,13 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
                        else MLPRegressor(seed=seed))
             est.fit(X.iloc[fit], y[fit], X.iloc[val], y[val])  # early stopping on val
             rel = y[conf] / est.predict(X.iloc[conf]) - 1.0  # calibrated on unseen roads
-            interval = {"level": INTERVAL[1] - INTERVAL[0],
-                        "rel_low": float(np.quantile(rel, INTERVAL[0])),
-                        "rel_high": float(np.quantile(rel, INTERVAL[1])),
+            interval = {**conformal_interval(X.iloc[conf], rel, families_of(rows.iloc[conf]),
+                                             *INTERVAL),
                         "method": "split conformal on the trips of roads never fitted on nor "
                                   "used for early stopping (calibration and route-split test "
-                                  "roads), per stratum (distance band x stop points; "
-                                  "dray.surrogate.export.interval_stratum)",
-                        "strata_km": list(STRATA_KM),
-                        "strata": stratified_interval(X.iloc[conf], rel, *INTERVAL)}
+                                  "roads), per route family and per stratum (distance band x "
+                                  "stop points; dray.surrogate.export.interval_stratum): in "
+                                  "each stratum the widest of the families' quantiles"}
             km = rows.route_distance_km.to_numpy(float)
             te_rows = rows.iloc[test]
             metrics = {"route_split": evaluate(te_rows, est.predict(X.iloc[test]) * km[test] / 100,
