@@ -664,6 +664,21 @@ def surrogate_page(images: list[str]) -> str:
                             f"{float(ev.get('bias', float('nan'))):+.2f}"])
     out += ["## Summary", "", _table(["model", "data", "MAPE %", "P95 APE %", "bias %"], summary,
                                      ["---", "---", "---:", "---:", "---:"]), ""]
+    fam_rows = [[f"`{t['model']}`", f"`{f['route_family']}`",
+                 "yes" if f["trained"] else "**held out**", str(int(f["n"])),
+                 _fixed(f["mape"], 2), _fixed(f["p95_ape"], 2),
+                 f"{float(f['coverage']) * 100:.1f}", _fixed(f["constant_mape"], 1)]
+                for t in rep.get("families", []) for f in t["families"]]
+    if fam_rows:
+        out += ["## By route family (hold-out design)", "",
+                "The exported models (onnxruntime, intervals as `dray predict` gives them) on "
+                "the hold-out design's trips by route family: *port* (the port generator), "
+                "*router* (a routing engine's export), *cycle* (the roads of drive cycles "
+                "derived from the reference cycles) and *telematics* (recorded GPS tracks), "
+                "which the training design never draws.", "",
+                _table(["model", "route family", "trained on", "n", "MAPE %", "P95 APE %",
+                        "90 % interval coverage %", "constant MAPE %"], fam_rows,
+                       ["---", "---", "---", "---:", "---:", "---:", "---:", "---:"]), ""]
     for m in rep.get("models", []):
         name = m["model"]
         out += [f"## {name}", "",

@@ -106,18 +106,23 @@ def _column(X, name: str) -> np.ndarray:
     return np.asarray(X[name], dtype=float)
 
 
-# Interval strata: the calibration error differs between short and long trips and between
-# routes with stop points and without (a router's export), so each stratum has its own
-# conformal quantiles; the strata are read from the features, known at prediction time.
+# Interval strata: the calibration error differs between short and long trips, so each
+# distance band has its own conformal quantiles (read from the features, known at prediction
+# time).  Cards before the per-family calibration also split each band by stop points
+# (``interval.strata_stops``): the bands without stops held few calibration trips (a router's
+# roads only), and their narrow quantiles did not hold on routes of other makers.
 STRATA_KM = (30.0, 120.0)
 
 
-def interval_stratum(X, edges_km=STRATA_KM) -> np.ndarray:
+def interval_stratum(X, edges_km=STRATA_KM, stops: bool = False) -> np.ndarray:
     """Stratum index per trip: 2 x (distance band: the number of ``edges_km`` at or below the
-    trip's distance) + (1 if the route has stop points): 0..5 with the default edges (< 30,
-    30-120, >= 120 km).  A card records its edges (``interval.strata_km``)."""
+    trip's distance), + 1 if ``stops`` and the route has stop points: 0, 2, 4 with the default
+    edges (< 30, 30-120, >= 120 km).  A card records its edges (``interval.strata_km``) and
+    whether stops split them (``interval.strata_stops``, true when missing)."""
     km = _column(X, "route_distance_km")
     band = np.searchsorted(np.asarray(edges_km, dtype=float), km, side="right")
+    if not stops:
+        return band * 2
     return band * 2 + (_column(X, "stops_per_km") > 0.0).astype(int)
 
 
@@ -158,7 +163,7 @@ def conformal_interval(X, rel: np.ndarray, families: np.ndarray, lo_q: float, hi
     the widest of them pooled and per stratum (:func:`stratified_interval`)."""
     lo, hi, per = _widest(rel, np.asarray(families), lo_q, hi_q, min_n)
     return {"level": hi_q - lo_q, "rel_low": lo, "rel_high": hi, "by_family": per,
-            "strata_km": list(STRATA_KM),
+            "strata_km": list(STRATA_KM), "strata_stops": False,
             "strata": stratified_interval(X, rel, lo_q, hi_q, min_n, np.asarray(families))}
 
 
@@ -169,7 +174,8 @@ def interval_bounds(interval: dict, X) -> tuple[np.ndarray, np.ndarray]:
     hi = np.full(n, interval["rel_high"])
     groups = interval.get("strata")
     if groups:
-        st = interval_stratum(X, interval.get("strata_km", STRATA_KM))
+        st = interval_stratum(X, interval.get("strata_km", STRATA_KM),
+                              bool(interval.get("strata_stops", True)))
         for g in groups:
             m = st == g["stratum"]
             lo[m], hi[m] = g["rel_low"], g["rel_high"]

@@ -216,9 +216,9 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
                                              *INTERVAL),
                         "method": "split conformal on the trips of roads never fitted on nor "
                                   "used for early stopping (calibration and route-split test "
-                                  "roads), per route family and per stratum (distance band x "
-                                  "stop points; dray.surrogate.export.interval_stratum): in "
-                                  "each stratum the widest of the families' quantiles"}
+                                  "roads), per route family and per distance band "
+                                  "(dray.surrogate.export.interval_stratum): in each band the "
+                                  "widest of the families' quantiles"}
             km = rows.route_distance_km.to_numpy(float)
             te_rows = rows.iloc[test]
             metrics = {"route_split": evaluate(te_rows, est.predict(X.iloc[test]) * km[test] / 100,
