@@ -129,13 +129,14 @@ def interval_stratum(X, edges_km=STRATA_KM, stops: bool = False) -> np.ndarray:
 def _widest(rel: np.ndarray, groups: np.ndarray, lo_q: float, hi_q: float, min_n: int
             ) -> tuple[float, float, dict[str, list[float]]]:
     """The lowest ``lo_q`` and the highest ``hi_q`` quantile of ``rel`` over the groups with
-    ``min_n`` or more trips (all trips pooled when none has), and each group's pair."""
+    ``min_n`` or more trips and over all trips pooled (a thinner group counts in the pool
+    only), and each group's pair."""
     per = {str(g): [float(np.quantile(rel[groups == g], lo_q)),
                     float(np.quantile(rel[groups == g], hi_q))]
            for g in sorted(set(groups.tolist())) if np.sum(groups == g) >= min_n}
-    if not per:
-        return float(np.quantile(rel, lo_q)), float(np.quantile(rel, hi_q)), {}
-    return min(v[0] for v in per.values()), max(v[1] for v in per.values()), per
+    pooled = [float(np.quantile(rel, lo_q)), float(np.quantile(rel, hi_q))]
+    pairs = [pooled, *per.values()]
+    return min(v[0] for v in pairs), max(v[1] for v in pairs), per
 
 
 def stratified_interval(X, rel: np.ndarray, lo_q: float, hi_q: float, min_n: int = 60,

@@ -279,23 +279,26 @@ def test_surrogate_shipped_models_verify_and_agree_with_physics(truck):
 
 @pytest.mark.slow
 def test_surrogate_shipped_models_meet_accuracy_on_the_holdout_design(tmp_path):
-    """Issue 4: on the `holdout` design (never trained on), electric trip-energy MAPE <= 2 % and
-    P95 <= 5 %, diesel fuel MAPE <= 2 %, and at least 5x lower MAPE than the constant-per-km
-    baseline.  The hold-out dataset is rebuilt here from its spec."""
+    """Issue 13, on the `holdout` design (never trained on; rebuilt here from its spec), per
+    route family, for the default model of each powertrain: MAPE <= 1.5 % and P95 <= 4 % on
+    the families trained on, <= 2 % and <= 5 % on the family the training never drew
+    (telematics), at least 10x lower MAPE than the constant kWh/km (L/km) baseline, and the
+    90 % interval covering at least 88 % of the trips of every family."""
     from dray.surrogate.export import SHIPPED
     from dray.surrogate.validate import validate
 
     build_dataset(load_spec("holdout"), tmp_path / "holdout")
     idx = json.loads((Path(str(SHIPPED)) / "models.json").read_text())
     res = {r["model"]: r for r in validate(Path(str(SHIPPED)), tmp_path / "holdout")}
-    e, d = res[idx["default"]["electric"]], res[idx["default"]["diesel"]]
-    assert e["mape"] <= 2.0 and e["p95_ape"] <= 5.0
-    assert d["mape"] <= 2.0
-    for r in (e, d):
-        assert r["baselines"]["constant"]["mape"] >= 5 * r["mape"]
-        # the 90 % interval is calibrated on unseen routes of the training design; on the
-        # hold-out design it covers 78-92 % of trips (measured), so the check is >= 75 %
-        assert 0.75 <= r["interval_coverage"] <= 0.97
+    for truck in ("electric", "diesel"):
+        fams = {f["route_family"]: f for f in res[idx["default"][truck]]["families"]}
+        assert set(fams) == {"port", "router", "cycle", "telematics"}
+        assert not fams["telematics"]["trained"]
+        for name, f in fams.items():
+            mape, p95 = (1.5, 4.0) if f["trained"] else (2.0, 5.0)
+            assert f["mape"] <= mape and f["p95_ape"] <= p95, (truck, name, f)
+            assert f["constant_mape"] >= 10 * f["mape"], (truck, name, f)
+            assert f["coverage"] >= 0.88, (truck, name, f)
 
 
 @pytest.mark.slow
@@ -368,3 +371,30 @@ def test_surrogate_range_warnings_belong_to_their_own_rows():
     w = pred.predict_arrays(batch)["warnings"]
     assert w[0] == [] and w[2] == []
     assert any(m.startswith("temp_mean_c = ") for m in w[1]), w[1]
+
+
+def test_conformal_interval_takes_the_widest_route_family_per_band():
+    """Two families in one distance band, errors uniform on +-1 % and +-4 %: the band's 90 %
+    interval is the wider family's 5 % and 95 % quantiles (+-3.6 %), not the pooled ones; a
+    family with fewer than min_n trips does not set it; the bounds follow the band."""
+    from dray.surrogate.export import conformal_interval, interval_bounds
+
+    rng = np.random.default_rng(0)
+    n = 4000
+    km = np.where(np.arange(n) < n // 2, 50.0, 200.0)  # two bands: 30-120 and >= 120 km
+    fam = np.where(rng.uniform(size=n) < 0.5, "router", "port")
+    rel = np.where(fam == "router", rng.uniform(-0.01, 0.01, n), rng.uniform(-0.04, 0.04, n))
+    X = {"route_distance_km": km, "stops_per_km": np.zeros(n)}
+    iv = conformal_interval(X, rel, fam, 0.05, 0.95)
+    for s in iv["strata"]:
+        assert s["rel_low"] == pytest.approx(-0.036, abs=0.003)
+        assert s["rel_high"] == pytest.approx(0.036, abs=0.003)
+        assert s["by_family"]["router"][1] == pytest.approx(0.009, abs=0.001)
+    thin = np.where(np.arange(n) % 100 == 0, "port", "router")  # 40 port trips only
+    iv2 = conformal_interval(X, np.where(thin == "router", rel * 0 + rng.uniform(
+        -0.01, 0.01, n), 0.5), thin, 0.05, 0.95, min_n=60)
+    assert iv2["rel_high"] == pytest.approx(0.009, abs=0.001)  # 1 % of outliers: in the pool
+    lo, hi = interval_bounds(iv, {"route_distance_km": np.array([10.0, 50.0, 500.0]),
+                                  "stops_per_km": np.array([0.0, 1.0, 0.0])})
+    assert hi[1] == pytest.approx(iv["strata"][0]["rel_high"])  # 50 km: the 30-120 km band
+    assert hi[0] == pytest.approx(iv["rel_high"])  # no calibration trips under 30 km: pooled
