@@ -54,16 +54,26 @@ class _Simulator:
         self.simulated = 0
 
     def run(self, rows: np.ndarray, simulate: bool) -> pd.DataFrame:
-        from dray.datasets.build import PartitionTask, simulate_partition
+        from dray.datasets.build import (
+            PartitionTask,
+            _design,
+            partition_rows,
+            simulate_partition,
+        )
 
         rows = np.sort(np.asarray(rows, dtype=np.int64))
-        tasks = [PartitionTask(self.spec.source, i, 0, 0, tuple(int(x) for x in c), simulate)
-                 for i, c in enumerate(np.array_split(rows, max(1, len(rows) // CHUNK)))
-                 if len(c)]
+        # chunks of trips on few roads (a worker then reads each road about once)
+        sub = _design(self.spec).iloc[rows].reset_index(drop=True)
+        size = max(1, -(-len(rows) // max(1, len(rows) // CHUNK)))
+        tasks = [PartitionTask(self.spec.source, i, 0, 0, tuple(int(x) for x in rows[c]),
+                               simulate)
+                 for i, c in enumerate(partition_rows(sub, size)) if len(c)]
         frames = list(self.pool.map(simulate_partition, tasks))
         if simulate:
             self.simulated += len(rows)
-        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        if not frames:
+            return pd.DataFrame()
+        return pd.concat(frames, ignore_index=True).sort_values("run_id", ignore_index=True)
 
     def close(self) -> None:
         self.pool.shutdown(cancel_futures=True)
