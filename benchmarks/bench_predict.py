@@ -1,6 +1,6 @@
 """Surrogate prediction speed: single row, a 200 km route in-process, whole process, batch.
 
-    python benchmarks/bench_predict.py [--model DIR] [--truck electric|diesel]
+    python benchmarks/bench_predict.py [--model DIR] [--truck electric|diesel] [--name MODEL]
 
 Goals (issue 4): single row <= 50 us median; in-process route prediction
 (features + inference) <= 10 ms; whole-process `dray predict` <= 1 s; batch
@@ -35,6 +35,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default=None)
     ap.add_argument("--truck", default="electric")
+    ap.add_argument("--name", default=None, help="a model of the folder (default: the truck's "
+                    "default model), e.g. electric_gbm")
     args = ap.parse_args()
 
     import dray
@@ -42,7 +44,7 @@ def main() -> None:
     from dray.surrogate.export import load_model
     from dray.surrogate.features import trip_features
 
-    m = load_model(args.model, args.truck)
+    m = load_model(args.model, args.truck, args.name)
     with tempfile.TemporaryDirectory() as tmp:
         f = _route_file(Path(tmp))
         route = read_geojson(f)
