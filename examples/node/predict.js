@@ -135,9 +135,11 @@ async function main() {
 
   // The model predicts log(energy per 100 km); the interval is relative to the trip energy,
   // with its own quantiles per stratum: 2 x (number of strata_km edges at or below the
-  // distance) + (1 if the route has stop points); a stratum not listed takes the pooled ones.
+  // distance), + 1 if the card's strata_stops (true when missing: older cards) and the route
+  // has stop points; a stratum not listed takes the pooled ones.
   const iv = card.interval;
   const edges = iv.strata_km ?? [];
+  const byStops = iv.strata_stops ?? true;
   const strata = new Map((iv.strata ?? []).map((g) => [g.stratum, g]));
   const unit = card.trip_unit ?? card.target_unit.replace(/\/100 km$/, "");
   trips.forEach((trip, i) => {
@@ -151,7 +153,7 @@ async function main() {
     const per100km = Math.exp(output[i]);
     const energy = per100km * trip.route_distance_km / 100;
     const band = edges.filter((e) => e <= trip.route_distance_km).length;
-    const g = strata.get(2 * band + (trip.stops_per_km > 0 ? 1 : 0));
+    const g = strata.get(2 * band + (byStops && trip.stops_per_km > 0 ? 1 : 0));
     const factor = envelopeFactor(card, trip);
     const relLow = (g ? g.rel_low : iv.rel_low) * factor;
     const relHigh = (g ? g.rel_high : iv.rel_high) * factor;
