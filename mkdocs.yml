@@ -99,6 +99,7 @@ nav:
       - Designed experiments: guide/datasets.md
       - Surrogate models: guide/surrogate.md
       - Service, spreadsheets, fleets: guide/service.md
+      - Total cost of ownership (T3CO): guide/tco.md
   - The model:
       - Overview: model/index.md
       - Equations: model/equations.md

@@ -16,6 +16,7 @@ from dray.cli.dataset_cmds import dataset_app
 from dray.cli.fleet_cmds import fleet_cmd
 from dray.cli.physics_cmds import performance_cmd, simulate_cmd
 from dray.cli.surrogate_cmds import predict_cmd, serve_cmd, surrogate_app
+from dray.cli.tco_cmds import tco_app
 from dray.cli.trucks_cmds import trucks_app
 
 app = typer.Typer(
@@ -35,6 +36,7 @@ app.add_typer(surrogate_app)
 app.command("predict")(predict_cmd)
 app.command("serve")(serve_cmd)
 app.command("fleet")(fleet_cmd)
+app.add_typer(tco_app)
 
 
 @app.callback(invoke_without_command=True)
