@@ -326,13 +326,14 @@ def write_inputs(duties: list[Duty], out: str | Path, prices: str = "dray",
              "energy_basis": {"electric": "wall-side kWh per mile (pack energy / charger "
                                           "efficiency): mpgge = 33.7 / (kWh/mi)",
                               "diesel": "US gal per mile: mpgge = mpg x 33.7 / 37.95"},
-             "duties": [{**asdict(d), "selection": k, "mpgge": d.mpgge, "range_mi": d.range_mi,
-                         "energy_unit": d.energy_unit, "region": region_of[d.name]}
+             "duties": [_finite({**asdict(d), "selection": k, "mpgge": d.mpgge,
+                                 "range_mi": d.range_mi, "energy_unit": d.energy_unit,
+                                 "region": region_of[d.name]})
                         for k, d in enumerate(duties, start=1)]}
     texts = {"T3COConfig.csv": _csv_text(config), "vehicles.csv": _csv_text(vehicles),
              "scenarios.csv": _csv_text(scenarios), "FuelPrices.csv": _csv_text(fuel),
              "cost_toggles.json": json.dumps(toggles, indent=1) + "\n",
-             MARKER: json.dumps(basis, indent=1, default=_nan_none) + "\n"}
+             MARKER: json.dumps(basis, indent=1, allow_nan=False) + "\n"}
     written = []
     for fname, text in texts.items():
         atomic_write(out / fname, lambda p, t=text: p.write_text(t))
@@ -346,8 +347,10 @@ def write_inputs(duties: list[Duty], out: str | Path, prices: str = "dray",
     return written
 
 
-def _nan_none(x):
-    return None
+def _finite(d: dict) -> dict:
+    """NaN (what a diesel duty has no value for) as null: dray_tco.json is strict JSON."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in d.items()}
 
 
 # --------------------------------------------------------------------------- running

@@ -62,7 +62,8 @@ def test_export_writes_drays_energy_on_t3cos_basis(fleets, tmp_path):
     p = run_dray("tco", "export", "--fleet", str(fleets / "electric"), "--fleet",
                  str(fleets / "diesel"), "--out", str(out))
     assert p.returncode == 0, p.stderr
-    basis = json.loads((out / "dray_tco.json").read_text())
+    basis = json.loads((out / "dray_tco.json").read_text(),  # strict JSON: no NaN
+                       parse_constant=lambda c: pytest.fail(f"dray_tco.json holds {c}"))
     sc = {r["selection"]: r for r in _rows(out / "scenarios.csv")}
     veh = {r["selection"]: r for r in _rows(out / "vehicles.csv")}
     for d in basis["duties"]:
