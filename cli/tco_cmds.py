@@ -30,12 +30,16 @@ def export_cmd(
                                                         "T3CO's day cab: 4).")] = None,
     model: Annotated[Path | None, typer.Option(help="Model folder for --duty (default: the "
                                                     "shipped models).")] = None,
+    by_season: Annotated[bool, typer.Option("--by-season", help="One row per season (that "
+                                                                "season's energy per mile at "
+                                                                "the annual miles) instead of "
+                                                                "the year's mean.")] = False,
 ) -> None:
     """Write a complete T3CO input set, one vehicle and scenario per truck and duty."""
     from dray.surrogate.t3co import duty_from_fleet, duty_from_text, write_inputs
 
-    duties = [duty_from_fleet(f) for f in fleet or []]
-    duties += [duty_from_text(t, model) for t in duty or []]
+    duties = [d for f in fleet or [] for d in duty_from_fleet(f, by_season)]
+    duties += [d for t in duty or [] for d in duty_from_text(t, model, by_season)]
     files = write_inputs(duties, out, prices=prices, life_years=life_years)
     for d in duties:
         typer.echo(f"{d.name}: {d.energy_per_mile:.4g} {d.energy_unit} "

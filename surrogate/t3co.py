@@ -37,7 +37,7 @@ import re
 import shutil
 import subprocess
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -135,8 +135,33 @@ def _duty(spec, s: dict, trips, name: str, source: str) -> Duty:
                 fleet_cost_per_mile=float(trips["cost"].sum()) / miles, source=source)
 
 
-def duty_from_fleet(folder: str | Path) -> Duty:
-    """The duty of a ``dray fleet --out FOLDER`` run (its summary.json and trips.parquet)."""
+SEASONS = ("winter", "spring", "summer", "autumn")  # dray.datasets.build.SEASON
+
+
+def _by_season(spec, s: dict, trips, name: str, source: str, by_season: bool) -> list[Duty]:
+    """The duty of a fleet run: one (the distance-weighted year), or one per season (each with
+    that season's energy per mile, payload and cost, at the year's annual miles)."""
+    if not by_season:
+        return [_duty(spec, s, trips, name, source)]
+    from dray.datasets.build import SEASON
+
+    season = trips["month"].map(SEASON)
+    if not season.isin(SEASONS).all():  # every trip in one of the four rows
+        raise DrayError(f"{source}: months {sorted(set(trips.month[~season.isin(SEASONS)]))} "
+                        "have no season")
+    out = []
+    for sn in SEASONS:
+        part = trips[season == sn]
+        if part.empty:
+            continue
+        d = _duty(spec, s, part, f"{name} {sn}", source)
+        out.append(replace(d, annual_miles=_duty(spec, s, trips, name, source).annual_miles))
+    return out
+
+
+def duty_from_fleet(folder: str | Path, by_season: bool = False) -> list[Duty]:
+    """The duty of a ``dray fleet --out FOLDER`` run (its summary.json and trips.parquet); with
+    ``by_season`` one per season."""
     import pandas as pd
 
     from .fleet import FleetSpec
@@ -158,7 +183,8 @@ def duty_from_fleet(folder: str | Path) -> Duty:
     except (KeyError, TypeError) as exc:
         raise DrayUsageError(f"--fleet {f}: summary.json has no fleet spec dray can read "
                              f"({exc})") from None
-    return _duty(spec, s, trips, f"{spec.truck}@{spec.port} ({f.name})", str(f))
+    return _by_season(spec, s, trips, f"{spec.truck}@{spec.port} ({f.name})", str(f),
+                      by_season)
 
 
 DUTY_KEYS = {"truck": str, "port": str, "annual_miles": float, "payload_kg": float,
@@ -186,9 +212,11 @@ def parse_duty(text: str) -> dict:
     return out
 
 
-def duty_from_text(text: str, model: str | Path | None = None) -> Duty:
+def duty_from_text(text: str, model: str | Path | None = None, by_season: bool = False
+                   ) -> list[Duty]:
     """A duty defined without a fleet run: the year of ``trucks`` (default 4) such trucks at the
-    port, every trip predicted by the surrogate (as ``dray fleet`` does)."""
+    port, every trip predicted by the surrogate (as ``dray fleet`` does); with ``by_season``
+    one per season."""
     from .fleet import FleetSpec, run_fleet, summarize
 
     d = parse_duty(text)
@@ -197,7 +225,7 @@ def duty_from_text(text: str, model: str | Path | None = None) -> Duty:
                      payload_dist=f"fixed:{d['payload_kg']:g}")
     res = run_fleet(spec, model=model)
     name = d.get("name") or f"{spec.truck}@{spec.port} {d['payload_kg']:g} kg"
-    return _duty(spec, summarize(res), res["trips"], name, text)
+    return _by_season(spec, summarize(res), res["trips"], name, text, by_season)
 
 
 # --------------------------------------------------------------------------- writing

@@ -168,3 +168,26 @@ def test_real_t3co_tco_rises_with_the_energy_per_mile(tmp_path, t3co_python):
     assert e_hi["discounted_tco_dol"] > e_lo["discounted_tco_dol"]
     assert d_hi["mpgge_t3co"] < d_lo["mpgge_t3co"]  # fewer miles per gallon ...
     assert d_hi["discounted_tco_dol"] > d_lo["discounted_tco_dol"]  # ... a higher TCO
+
+
+def test_export_by_season_splits_the_year_and_keeps_its_energy(fleets, tmp_path):
+    """--by-season: four rows per fleet, each at the year's annual miles; their energy per
+    mile, weighted by the miles each season drove, is the year's."""
+    import pandas as pd
+
+    out = tmp_path / "t3co"
+    p = run_dray("tco", "export", "--fleet", str(fleets / "electric"), "--by-season",
+                 "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    duties = json.loads((out / "dray_tco.json").read_text())["duties"]
+    assert [d["name"].rsplit(" ", 1)[1] for d in duties] == ["winter", "spring", "summer",
+                                                              "autumn"]
+    assert len({d["annual_miles"] for d in duties}) == 1
+    trips = pd.read_parquet(fleets / "electric" / "trips.parquet")
+    season = trips.month.map({12: 0, 1: 0, 2: 0, 3: 1, 4: 1, 5: 1, 6: 2, 7: 2, 8: 2,
+                              9: 3, 10: 3, 11: 3})
+    miles = trips.groupby(season).distance_km.sum().to_numpy() / 1.609344
+    mean = sum(m * d["energy_per_mile"] for m, d in zip(miles, duties, strict=True)) / miles.sum()
+    summary = json.loads((fleets / "electric" / "summary.json").read_text())
+    year = summary["energy"] / summary["spec"]["charger_efficiency"] / (summary["km"] / 1.609344)
+    assert mean == pytest.approx(year, rel=1e-9)
