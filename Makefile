@@ -1,7 +1,7 @@
 # dray: two commands do all the set-up on a fresh machine (see README):
 #   make demo   -- create .venv, install, run the main job on built-in defaults
 #   make test   -- create .venv, install, run the test suite
-# (make test-fast: the unit tests only, without the tests marked slow; under a minute)
+# (make test-fast: without the tests marked slow; about 1.5 minutes once compiled)
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python

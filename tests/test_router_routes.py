@@ -11,7 +11,7 @@ mean 1.17 %, 22 of 24 inside the interval; the reference-truck models of session
 largest 3.41 %, mean 1.2 %; the models before the router family: mean 3.1 %, largest
 6.7 %).  The test holds every trip to 3.5 %, the mean to 1.5 %, the interval to 20 of 24 and
 no range warnings; the climb is marked as an expected failure (strict: it fails the run
-once it passes, so the mark goes when the models reach the bound) while issue 13 is open."""
+once it passes, so the mark goes when the models reach the bound)."""
 
 from __future__ import annotations
 
@@ -27,8 +27,8 @@ CASES = [(t, temp, payload) for t in ("electric", "diesel") for temp in ("3", "3
 
 
 KNOWN_SHORT = pytest.mark.xfail(
-    strict=True, reason="issue 13 open: the diesel model under-predicts the 75 km climb at "
-                        "3 degC by 3.8 % (6 t) and 3.7 % (18 t)")
+    strict=True, reason="a known gap (issue 13's closing note): the diesel model under-predicts "
+                        "the 75 km climb at 3 degC by 3.8 % (6 t) and 3.7 % (18 t)")
 
 
 @pytest.mark.parametrize("route", [pytest.param(r, marks=KNOWN_SHORT)
