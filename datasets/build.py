@@ -514,7 +514,11 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
             progress(done_rows, spec.n, session)
 
     if client is not None or (workers > 1 and len(tasks) > 1):
-        routes = _Background(_write_routes, out, spec, design)  # while the workers simulate
+        from concurrent.futures import ThreadPoolExecutor
+
+        writer = ThreadPoolExecutor(1)  # the route files, while the workers simulate
+        routes = writer.submit(_write_routes, out, spec, design)
+        writer.shutdown(wait=False)
     else:
         _write_routes(out, spec, design)
         routes = None
@@ -534,32 +538,8 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
             for f in as_completed(futs):
                 finished(futs[f], f.result())
     if routes is not None:
-        routes.join()
+        routes.result()  # waits; re-raises the writer's error
     return read_manifest(out)
-
-
-class _Background:
-    """Run ``fn(*args)`` in a thread of this process; :meth:`join` waits and re-raises its
-    error (the coordinating process writes route files while it waits for the workers)."""
-
-    def __init__(self, fn, *args) -> None:
-        import threading
-
-        self.error: BaseException | None = None
-
-        def run() -> None:
-            try:
-                fn(*args)
-            except BaseException as exc:  # noqa: BLE001 - re-raised by join
-                self.error = exc
-
-        self.thread = threading.Thread(target=run, daemon=True)
-        self.thread.start()
-
-    def join(self) -> None:
-        self.thread.join()
-        if self.error is not None:
-            raise self.error
 
 
 def _dask_client(address: str):

@@ -30,7 +30,7 @@ from .export import (
     interval_bounds,
 )
 from .features import TARGETS, from_stats
-from .validate import Baselines, metrics, truck_rows
+from .validate import Baselines, families_of, metrics, truck_rows
 
 BY = ("truck", "route_family")
 INTERVAL = (0.05, 0.95)
@@ -49,7 +49,7 @@ def _estimator(family: str, seed: int, quick: bool):
 def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", seed: int = 0,
                   quick: bool = False, log: Callable[[str], None] = print) -> list[dict]:
     """One result per level of ``by`` among the ``truck`` powertrain's trips of ``df``."""
-    from .train import _split, families_of
+    from .train import _split
 
     if by not in BY:
         from dray.physics.errors import DrayUsageError

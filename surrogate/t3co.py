@@ -135,28 +135,18 @@ def _duty(spec, s: dict, trips, name: str, source: str) -> Duty:
                 fleet_cost_per_mile=float(trips["cost"].sum()) / miles, source=source)
 
 
-SEASONS = ("winter", "spring", "summer", "autumn")  # dray.datasets.build.SEASON
-
-
 def _by_season(spec, s: dict, trips, name: str, source: str, by_season: bool) -> list[Duty]:
     """The duty of a fleet run: one (the distance-weighted year), or one per season (each with
     that season's energy per mile, payload and cost, at the year's annual miles)."""
+    year = _duty(spec, s, trips, name, source)
     if not by_season:
-        return [_duty(spec, s, trips, name, source)]
+        return [year]
     from dray.datasets.build import SEASON
 
     season = trips["month"].map(SEASON)
-    if not season.isin(SEASONS).all():  # every trip in one of the four rows
-        raise DrayError(f"{source}: months {sorted(set(trips.month[~season.isin(SEASONS)]))} "
-                        "have no season")
-    out = []
-    for sn in SEASONS:
-        part = trips[season == sn]
-        if part.empty:
-            continue
-        d = _duty(spec, s, part, f"{name} {sn}", source)
-        out.append(replace(d, annual_miles=_duty(spec, s, trips, name, source).annual_miles))
-    return out
+    return [replace(_duty(spec, s, trips[season == sn], f"{name} {sn}", source),
+                    annual_miles=year.annual_miles)
+            for sn in dict.fromkeys(SEASON.values()) if (season == sn).any()]
 
 
 def duty_from_fleet(folder: str | Path, by_season: bool = False) -> list[Duty]:
@@ -344,7 +334,7 @@ def write_inputs(duties: list[Duty], out: str | Path, prices: str = "dray",
     config = [["analysis_id", "selections", "vehicle_file", "scenario_file", "cost_toggles_file",
                "fuel_prices_file", "vehicle_life_yr", "fs_fueling_rate_diesel_gpm",
                "fdt_frac_full_charge_bounds", "include_calcs", "dst_dir", "resfile_suffix"],
-              [0, _lst(range(1, len(duties) + 1)).replace(".0", ""), "./vehicles.csv",
+              [0, _lst(range(1, len(duties) + 1)), "./vehicles.csv",
                "./scenarios.csv", "./cost_toggles.json", "./FuelPrices.csv", life,
                c["fs_fueling_rate_diesel_gpm"], _lst(c["fdt_frac_full_charge_bounds"]), "TRUE",
                "./results", "dray"]]

@@ -24,7 +24,14 @@ from dray.physics.vocabulary import Truck
 
 from .export import conformal_interval, fit_envelope
 from .features import FEATURES, TARGETS, from_stats
-from .validate import Baselines, evaluate, family_markdown, parity_plots, truck_rows
+from .validate import (
+    Baselines,
+    evaluate,
+    families_of,
+    family_markdown,
+    parity_plots,
+    truck_rows,
+)
 
 FAMILIES = ("gbm", "mlp")
 INTERVAL = (0.05, 0.95)
@@ -99,13 +106,6 @@ def _split(rows: pd.DataFrame, seed: int):
     return tr[fit], tr[held[val]], tr[held[cal]], te
 
 
-def families_of(rows: pd.DataFrame) -> np.ndarray:
-    """The route family of each trip (a dataset of user routes has the port family only)."""
-    if "route_family" in rows.columns:
-        return rows.route_family.astype(str).to_numpy()
-    return np.full(len(rows), "port")
-
-
 def _card(name, family, truck, X, rows_train, interval, metrics, manifest, baselines, seed,
           spec_name, envelope=None, rebuild=None) -> dict:
     import dray
@@ -124,8 +124,7 @@ def _card(name, family, truck, X, rows_train, interval, metrics, manifest, basel
         "dataset": {"spec": manifest["spec"]["design"]["name"],
                     "spec_digest": manifest["spec_digest"], "seed": manifest["seed"],
                     "rows": int(len(rows_train)),
-                    "route_families": sorted(set(rows_train.get("route_family",
-                                                                pd.Series(["port"])))),
+                    "route_families": sorted(set(families_of(rows_train).tolist())),
                     "hash": _manifest_hash(manifest)},
         "version": dray.__version__,
         "rebuild": (rebuild
@@ -257,10 +256,10 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     rep_dir.mkdir(exist_ok=True)
     parity_plots(plots, rep_dir)
     report["default"] = dict(index["default"])
-    if ho_path is not None:  # the exported models, as a user runs them: intervals included
+    if ho is not None:  # the exported models, as a user runs them: intervals included
         from .validate import family_table, validate
 
-        report["families"] = [family_table(r) for r in validate(out, ho_path)]
+        report["families"] = [family_table(r) for r in validate(out, ho_path, frame=ho)]
     (rep_dir / "report.json").write_text(json.dumps(report, indent=1) + "\n")
     (rep_dir / "report.md").write_text(report_markdown(report))
     return report

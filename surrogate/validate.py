@@ -138,8 +138,17 @@ def parity_plots(results: dict[str, tuple[np.ndarray, np.ndarray, str]], out: Pa
     return files
 
 
-def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = None) -> list[dict]:
-    """Validate every model in ``model_dir`` on the dataset ``data``.
+def families_of(rows: pd.DataFrame) -> np.ndarray:
+    """The route family of each trip (a dataset of user routes has the port family only)."""
+    if "route_family" in rows.columns:
+        return rows.route_family.astype(str).to_numpy()
+    return np.full(len(rows), "port")
+
+
+def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = None,
+             frame: pd.DataFrame | None = None) -> list[dict]:
+    """Validate every model in ``model_dir`` on the dataset ``data`` (``frame``: its rows,
+    when already read).
 
     Baselines are the ones fitted at training time (stored in the cards), so
     they are judged on the same unseen trips as the models.
@@ -148,7 +157,7 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
 
     from .export import load_model
 
-    df = read_dataset(data)
+    df = read_dataset(data) if frame is None else frame
     d = Path(model_dir)
     idx = json.loads((d / "models.json").read_text())
     out, plots = [], {}
@@ -165,7 +174,8 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
         base = Baselines()
         base.per_km_, base.coef_, base.truck_ = (b["constant_per_km"],
                                                  np.asarray(b["link_level_coef"]), truck)
-        ev = evaluate(rows, pred.energy.to_numpy(), base.predict(rows), truck)
+        baselines = base.predict(rows)
+        ev = evaluate(rows, pred.energy.to_numpy(), baselines, truck)
         inside = ((rows[TARGETS[truck][2]] >= pred.interval_low)
                   & (rows[TARGETS[truck][2]] <= pred.interval_high)).to_numpy()
         cover = np.mean(inside)
@@ -178,9 +188,8 @@ def validate(model_dir: str | Path, data: str | Path, report_dir: Path | None = 
             ev["coverage_by"][g] = {str(v): float(inside[col == v].mean())
                                     for v in sorted(set(col.tolist()))}
         trained = set(card["dataset"].get("route_families", ["port", "router"]))
-        fam = (rows.route_family if "route_family" in rows.columns
-               else pd.Series("port", index=rows.index)).to_numpy()
-        const = base.predict(rows)["constant"]
+        fam = families_of(rows)
+        const = baselines["constant"]
         y = rows[TARGETS[truck][2]].to_numpy(float)
         ev["families"] = [{"route_family": str(f), "trained": str(f) in trained,
                            **metrics(y[fam == f], pred.energy.to_numpy()[fam == f]),
