@@ -54,10 +54,11 @@ test-validation: $(STAMP)
 
 # the golden traces with every kernel built for a generic CPU: numba's code for a plain
 # x86-64 / generic target (in a cache of its own) and OpenBLAS's most basic kernel, so that
-# a result that holds only on the CPU that wrote the golden files fails here too
+# a result that holds only on the CPU that wrote the golden files fails here too; numba's
+# bounds checking is on, so an index past an array in the compiled loops is an IndexError
 GENERIC_BLAS = $(if $(filter x86_64,$(shell uname -m)),Prescott,$(if $(filter aarch64,$(shell uname -m)),ARMV8,))
 test-generic-cpu: $(STAMP)
-	NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(CURDIR)/out/numba-generic \
+	NUMBA_CPU_NAME=generic NUMBA_BOUNDSCHECK=1 NUMBA_CACHE_DIR=$(CURDIR)/out/numba-generic \
 		$(if $(GENERIC_BLAS),OPENBLAS_CORETYPE=$(GENERIC_BLAS)) \
 		$(PY) -m pytest -q -n $(TEST_WORKERS) tests/test_golden.py
 

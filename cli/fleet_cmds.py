@@ -44,6 +44,9 @@ def fleet_cmd(
                                                             "year).")] = False,
     out: Annotated[Path | None, typer.Option(help="Write trips.parquet, monthly tables, plots "
                                                   "and summary here.")] = None,
+    strict: Annotated[bool, typer.Option(help="Refuse a truck file setting values the surrogate "
+                                              "does not see, and trips outside the model's "
+                                              "training ranges.")] = False,
 ) -> None:
     """Monthly energy and cost per truck and for the fleet, and trips one charge cannot cover."""
     import time
@@ -61,14 +64,13 @@ def fleet_cmd(
     if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one")
     from dray.physics.errors import DrayUsageError
-    from dray.surrogate.predict import model_truck
 
     t0 = time.perf_counter()
     if physics and check:
         raise DrayUsageError("--check compares the surrogate with the full simulator; with "
                              "--physics every trip is simulated already")
-    if not physics:
-        model_truck(truck)  # loads and checks the truck (its powertrain's model answers)
+    # run_fleet loads and checks the truck (load_truck; for the surrogate also the values it
+    # does not see: warned, refused with --strict) before any trip
     spec = FleetSpec(port=port, trucks=trucks, annual_miles=annual_miles, truck=truck,
                      battery_kwh=battery_kwh, soc0=soc0, reserve_soc=reserve_soc,
                      payload_dist=payload_dist, config=config, price_kwh=price_kwh,
@@ -77,7 +79,8 @@ def fleet_cmd(
     def progress(done: int, total: int) -> None:
         print(f"dray: {done:,}/{total:,} trips simulated", file=sys.stderr)
 
-    res = run_fleet(spec, model=model, physics=physics, progress=progress if physics else None)
+    res = run_fleet(spec, model=model, physics=physics, progress=progress if physics else None,
+                    strict=strict)
     el = time.perf_counter() - t0
     chk = check_against_physics(res, check) if check > 0 else None
     s = summarize(res, chk)

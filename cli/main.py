@@ -53,13 +53,17 @@ def _root(ctx: typer.Context,
         raise typer.Exit()
 
 
-_LINE_BREAKS = {ord(c): f"\\x{ord(c):02x}" if ord(c) < 256 else f"\\u{ord(c):04x}"
-                for c in "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
+# every control character (C0, DEL, C1), the line and paragraph separators and the
+# bidirectional overrides: a file's text cannot break a line, move the cursor or reorder it
+_LINE_BREAKS = {c: f"\\x{c:02x}" if c < 256 else f"\\u{c:04x}"
+                for c in [*range(0x20), *range(0x7f, 0xa0), 0x2028, 0x2029,
+                          *range(0x202a, 0x202f), *range(0x2066, 0x206a)]}
 
 
 def one_line(message: object) -> str:
-    """A message on one line: a line break inside (a route or file name's) is written as its
-    escape (``\\n``), so ``dray: error: ...`` stays the one line it promises."""
+    """A message on one line: a line break or another control character inside (a route or
+    file name's, a truck file's title) is written as its escape (``\\n``, ``\\x00``), so
+    ``dray: error: ...`` stays the one line it promises and a file cannot forge output."""
     return str(message).translate(_LINE_BREAKS)
 
 
@@ -79,7 +83,10 @@ def main(argv: list[str] | None = None) -> None:
 
     warnings.showwarning = _show_warning
     try:
-        app(args=argv, standalone_mode=False)
+        # without standalone mode click returns a command's typer.Exit code instead of exiting
+        code = app(args=argv, standalone_mode=False)
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except DrayError as exc:
         print(f"dray: error: {one_line(exc)}", file=sys.stderr)
         sys.exit(exc.exit_code)

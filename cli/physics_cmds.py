@@ -7,24 +7,182 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
+import warnings
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from dray.files import atomic_write
-from dray.physics.errors import DrayUsageError
+from dray.physics.errors import DrayUsageError, DrayWarning, ParameterError, shown
 from dray.physics.vocabulary import Config, Driver, Truck
 
+# A drive cycle whose trace the truck missed (full pedal, more than miss_speed_mps below it)
+# for more than this share of the time is the truck's own speed, not the cycle's: the
+# library trucks miss less than 25 % on every reference cycle but the 6 % grade
+# test at 145 km/h, which they miss over 90 % of the time (tests/test_simulate.py; the
+# diesel's misses are its 65 mph climbs), and datasets report misses above 5 %.  Warned.
+TRACE_MISS_WARN_SHARE = 0.25
+# a number as an option gives it: ASCII digits with an optional sign, point and exponent
+# (float() also takes Arabic-Indic digits and '1_000')
+ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+ROUTES_SHOWN = 10  # route names an error lists before '... and N more'
 
-def load_route_or_cycle(path: Path):
-    """A .csv path is a drive cycle; anything else is read as GeoJSON."""
-    from dray.physics import read_cycle, read_geojson
+
+def _fold(value: str, options) -> str | None:
+    """The option ``value`` names whatever its case (an exact match first), None if none or
+    several differ only in case."""
+    opts = [str(o) for o in options]
+    if value in opts:
+        return value
+    hits = [o for o in opts if o.casefold() == value.strip().casefold()]
+    return hits[0] if len(hits) == 1 else None
+
+
+def _choice(name: str, value: str, options, option: str) -> str:
+    """``value`` as one of ``options`` (case-insensitive); a usage error naming it, the
+    closest option and the valid ones otherwise."""
+    from dray.physics.errors import did_you_mean
+
+    hit = _fold(value, options)
+    if hit is None:
+        opts = [str(o) for o in options]
+        raise DrayUsageError(f"{option}: unknown {name} {shown(value)}"
+                             f"{did_you_mean(value, opts)}; valid: {', '.join(opts)}")
+    return hit
+
+
+def _vocabulary(cls):
+    """typer's ``parser=`` of a :class:`~dray.physics.vocabulary.Vocabulary` option, its
+    names matched whatever their case (``--config Flatbed``); a bad one is a usage error."""
+    def parse(value):
+        if isinstance(value, cls):
+            return value
+        hit = _fold(str(value), [m.value for m in cls])
+        return cls(hit) if hit is not None else cls.parse(value)
+
+    return parse
+
+
+def _truck_name(spec: str) -> str:
+    """A library truck's name whatever its case (``--truck Diesel``); a path as given."""
+    from dray.physics.library import is_path, truck_names
+
+    if is_path(spec):
+        return spec
+    return _fold(spec, truck_names()) or spec
+
+
+def _fuel(fuel: str) -> str | float:
+    """``--fuel``: auto, summer or winter (any case) or a No. 1 share as an ASCII number
+    (its range is checked with the truck)."""
+    from dray.physics.cold import FUELS
+
+    hit = _fold(fuel, FUELS)
+    if hit is not None:
+        return hit
+    if ASCII_NUMBER.fullmatch(fuel.strip()):
+        return float(fuel)
+    from dray.physics.errors import did_you_mean
+
+    raise DrayUsageError(f"--fuel {shown(fuel)}{did_you_mean(fuel, FUELS)} is neither "
+                         f"{', '.join(FUELS)} nor a No. 1 diesel share 0..1 in ASCII digits "
+                         "(e.g. 0.3)")
+
+
+def _cold_off(names: str) -> tuple[str, ...]:
+    from dray.physics.cold import MECHANISMS, check_cold_off
+
+    picked = [_choice("cold mechanism", n.strip(), MECHANISMS, "--cold-off")
+              for n in names.split(",") if n.strip()]
+    return check_cold_off(picked)
+
+
+def _cloud_point_warning(fuel, temp_c: float, cold_off: tuple[str, ...]) -> None:
+    """Warn when a diesel trip's fuel, as chosen, is colder than its cloud point: wax
+    crystals form and can plug the fuel filter, which dray does not model.  The blend's
+    cloud point is the model's (data/cold.toml [winter_fuel]: No. 2 diesel's and its drop
+    per No. 1 share, Cenex); ``auto`` is not warned, it picks the blend for the ambient."""
+    from dray.physics.cold import load_cold, no1_share
+
+    if fuel == "auto":
+        return
+    wf = load_cold().winter_fuel
+    share = no1_share(fuel, temp_c, "winter_fuel" in cold_off)
+    cloud = wf.no2_cloud_point_degc - wf.cloud_point_drop_k_per_share * share
+    if temp_c >= cloud:
+        return
+    need = wf.no1_share(temp_c)
+    fix = ("--fuel auto (all No. 1 at this ambient)" if need >= 1.0 else
+           f"--fuel auto or a No. 1 share of at least {math.ceil(need * 100) / 100:g}")
+    off = " (--cold-off winter_fuel: No. 2 diesel)" if "winter_fuel" in cold_off else ""
+    warnings.warn(f"diesel fuel {shown(fuel)}{off} with {share * 100:.0f} % No. 1 has a cloud "
+                  f"point of {cloud:.1f} degC (data/cold.toml [winter_fuel]); at {temp_c:g} degC "
+                  f"its wax crystallises and can plug the fuel filter, which dray does not "
+                  f"model: use {fix}", DrayWarning, stacklevel=2)
+
+
+def _listed(names: list[str]) -> str:
+    shown_ = ", ".join(shown(n, 60) for n in names[:ROUTES_SHOWN])
+    more = len(names) - ROUTES_SHOWN
+    return shown_ + (f" and {more:,} more" if more > 0 else "")
+
+
+def load_route_or_cycle(path: Path, route: str | None = None):
+    """A .csv path is a drive cycle; anything else is read as GeoJSON.  A FeatureCollection
+    of several routes (its features grouped by their ``route`` property, the routes
+    ``dray predict`` answers one by one, named as it names them) is refused unless ``route``
+    names one of them (whatever its case); then that route alone is read."""
+    from dray.physics import parse_geojson, read_cycle, read_geojson
+    from dray.physics.errors import DrayError
+    from dray.physics.geojson import read_json
 
     if path.suffix.lower() == ".csv":
+        if route is not None:
+            raise DrayUsageError(f"--route picks one route of a GeoJSON FeatureCollection; "
+                                 f"{path} is a drive cycle")
         return read_cycle(path)
-    return read_geojson(path)
+    try:
+        obj = read_json(path.read_text(encoding="utf-8"), path.stem) if path.is_file() else None
+    except (OSError, UnicodeDecodeError, DrayError):
+        obj = None
+    if obj is None:
+        return read_geojson(path)  # the reader gives the precise error
+    feats = obj.get("features") if isinstance(obj, dict) else None
+    names: list[str] = []
+    keys: list[str | None] = []
+    if (isinstance(feats, list) and obj.get("type") == "FeatureCollection"
+            and all(isinstance(f, dict) for f in feats)):  # else the reader says what is wrong
+        from dray.surrogate.predict import _route_key  # predict's naming, one definition
+
+        keys = [_route_key(f, path.stem) for f in feats]
+        names = [n for n in dict.fromkeys(keys) if n is not None]
+    if len(names) <= 1:  # one route: named by the file, as predict names it
+        if route is not None and route.strip().casefold() not in {
+                n.casefold() for n in (path.stem, *names)}:
+            prop = f" (route property {shown(names[0])})" if names else ""
+            raise DrayUsageError(f"--route {shown(route)}: {path} holds one route, "
+                                 f"{shown(path.stem)}{prop}")
+        return parse_geojson(obj, name=path.stem)
+    if route is None:
+        raise DrayUsageError(f"{path} holds {len(names):,} routes (its features' route "
+                             f"property): {_listed(names)}; dray simulate drives one: pick it "
+                             "with --route NAME (dray predict answers each)")
+    hit = _fold(route, names)
+    if hit is None:
+        from dray.physics.errors import did_you_mean
+
+        twins = [n for n in names if n.casefold() == route.strip().casefold()]
+        if twins:
+            raise DrayUsageError(f"--route {shown(route)} matches {len(twins)} routes of {path} "
+                                 f"that differ only in case: {_listed(twins)}; give the name "
+                                 "exactly")
+        raise DrayUsageError(f"--route {shown(route)} is not a route of {path}"
+                             f"{did_you_mean(route, names)}; its routes: {_listed(names)}")
+    sub = dict(obj, features=[f for f, k in zip(feats, keys, strict=True) if k == hit])
+    return parse_geojson(sub, name=hit)
 
 
 def _check_out(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
@@ -47,8 +205,8 @@ def simulate_cmd(
     payload_kg: Annotated[float | None, typer.Option(help="Payload [kg] (default 10,000).")] = None,
     gross_mass_kg: Annotated[float | None, typer.Option(help="Gross vehicle mass [kg] instead "
                                                              "of a payload.")] = None,
-    config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
-        Config.container,
+    config: Annotated[Config, typer.Option(parser=_vocabulary(Config),
+                                           help="Body configuration.")] = Config.container,
     battery_kwh: Annotated[float | None, typer.Option(help="Pack size [kWh] (electric; default "
                                                            "the truck's, nearest whole parallel "
                                                            "count).")] = None,
@@ -63,7 +221,7 @@ def simulate_cmd(
     wind_mps: Annotated[float, typer.Option(help="Wind speed [m/s].")] = 0.0,
     wind_from_deg: Annotated[float, typer.Option(help="Direction the wind blows from [deg, 0 = "
                                                       "north].")] = 0.0,
-    driver: Annotated[Driver, typer.Option(parser=Driver.parse, help="Driver model.")] =
+    driver: Annotated[Driver, typer.Option(parser=_vocabulary(Driver), help="Driver model.")] =
         Driver.conservative,
     pack_temp_c: Annotated[float | None, typer.Option(help="Pack temperature at departure "
                                                            "[degC] (default: ambient).")] = None,
@@ -94,6 +252,12 @@ def simulate_cmd(
                                                    "temperatures to OUT.png.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the trip summary as one JSON "
                                                          "object.")] = False,
+    route_name: Annotated[str | None, typer.Option("--route", help="Of a FeatureCollection of "
+                                                                   "several routes (features "
+                                                                   "grouped by their 'route' "
+                                                                   "property, as dray predict "
+                                                                   "answers them), the one to "
+                                                                   "drive (any case).")] = None,
 ) -> None:
     """Simulate one trip and print its summary (fields: the docs' variables glossary)."""
     from dray.physics import Settings, Weather, load_truck, make_vehicle, simulate
@@ -102,6 +266,18 @@ def simulate_cmd(
         raise DrayUsageError("give either --payload-kg or --gross-mass-kg, not both")
     if air_density is not None and pressure_pa is not None:
         raise DrayUsageError("give either --air-density or --pressure-pa, not both")
+    from dray.physics.simulate import STARTS
+    from dray.physics.traffic import LEVELS
+    from dray.physics.tyre import CLASSES
+
+    # every choice matched whatever its case, a bad one a usage error (exit code 2)
+    truck = _truck_name(truck)
+    if tyre_class is not None:
+        tyre_class = _choice("tyre class", tyre_class, CLASSES, "--tyre-class")
+    traffic = _choice("traffic level", traffic, LEVELS, "--traffic")
+    start = _choice("start", start, STARTS, "--start")
+    fuel_choice = _fuel(fuel)
+    cold_off_names = _cold_off(cold_off)
     the_truck = load_truck(truck)
     if the_truck.powertrain == "diesel" and (battery_kwh is not None or soc0 is not None):
         raise DrayUsageError(f"--battery-kwh and --soc0 apply to battery-electric trucks only; "
@@ -110,25 +286,20 @@ def simulate_cmd(
         raise DrayUsageError(f"--dt {dt:g} s is outside the valid range 0.01..2 s")
     _check_out(trace, (".parquet", ".csv"), "--trace")
     _check_out(plot, (".png",), "--plot")
-    if the_truck.powertrain == "electric" and fuel != "auto":
+    if the_truck.powertrain == "electric" and fuel_choice != "auto":
         raise DrayUsageError(f"--fuel applies to diesel trucks only; '{truck}' is electric")
-    from dray.physics.cold import check_cold_off
-
-    cold_off_names = check_cold_off(cold_off)
-    veh = make_vehicle(the_truck, config=config, payload_kg=payload_kg,
-                       gross_mass_kg=gross_mass_kg,
-                       battery_kwh=battery_kwh, soc0=soc0, driver=driver, pack_temp_c=pack_temp_c,
-                       tyre_class=tyre_class, fuel=fuel, start=start)
-    weather = Weather(temp_c=temp_c, air_density_kgm3=air_density, pressure_pa=pressure_pa,
-                      wind_mps=wind_mps, wind_from_deg=wind_from_deg)
-    from dray.physics.errors import check_choice
-    from dray.physics.traffic import LEVELS
-
-    check_choice("traffic", traffic, LEVELS, error=DrayUsageError)
     if not 0 <= traffic_seed < 2**63:
         raise DrayUsageError(f"--traffic-seed {traffic_seed} is outside the valid range "
                              "0..2^63-1")
-    route = load_route_or_cycle(path)
+    veh = make_vehicle(the_truck, config=config, payload_kg=payload_kg,
+                       gross_mass_kg=gross_mass_kg,
+                       battery_kwh=battery_kwh, soc0=soc0, driver=driver, pack_temp_c=pack_temp_c,
+                       tyre_class=tyre_class, fuel=fuel_choice, start=start)
+    weather = Weather(temp_c=temp_c, air_density_kgm3=air_density, pressure_pa=pressure_pa,
+                      wind_mps=wind_mps, wind_from_deg=wind_from_deg)
+    if the_truck.powertrain == "diesel":
+        _cloud_point_warning(veh.fuel, temp_c, cold_off_names)
+    route = load_route_or_cycle(path, route_name)
     if traffic != "free_flow":
         import numpy as np
 
@@ -143,6 +314,13 @@ def simulate_cmd(
                              decel_mps2=veh.driver.decel_comfort_mps2)
     res = simulate(veh, route, weather, Settings(dt_s=dt, record=bool(trace or plot),
                                                  cold_off=cold_off_names))
+    summary = summary_dict(res)
+    bad = _not_finite(summary)
+    if bad:  # before any output: a NaN is no answer (and no JSON)
+        raise ParameterError(f"the trip's result is not finite ({', '.join(bad[:3])}"
+                             f"{', ...' if len(bad) > 3 else ''}): truck {shown(truck)} gives no "
+                             f"physical trip here; check its values (dray trucks check "
+                             f"{truck})")
     if trace is not None:
         df = res.trace
         if trace.suffix.lower() == ".parquet":
@@ -153,15 +331,44 @@ def simulate_cmd(
         from dray.physics.plotting import plot_trip
 
         atomic_write(plot, lambda p: plot_trip(res, p))
-    summary = summary_dict(res)
     if as_json:
-        typer.echo(json.dumps(summary, sort_keys=False))
+        typer.echo(json.dumps(summary, sort_keys=False, allow_nan=False))
     else:
         _print_summary(summary)
     if not res.completed:
         why = ("the battery was depleted" if res.battery_depleted else
                "the truck could not make progress" if res.stuck else "the time limit was reached")
-        print(f"dray: warning: trip not completed: {why}", file=sys.stderr)
+        warnings.warn(f"trip not completed: {why}", DrayWarning, stacklevel=2)
+    _trace_miss_warning(res, route)
+
+
+def _trace_miss_warning(res, route) -> None:
+    """Warn when the truck missed a drive cycle's trace more than
+    :data:`TRACE_MISS_WARN_SHARE` of the time: the result is then the truck's own speed, not
+    the cycle's.  Routes are not warned: there the target is the speed limit, and every
+    full-pedal launch from a stop counts as a miss until the truck reaches it (a diesel at
+    -40 degC misses a third of a 2 km trip so), while the energy is still that of the
+    route as this truck drives it."""
+    from dray.physics.route import DriveCycle
+
+    share = res.trace_miss_share
+    if not isinstance(route, DriveCycle) or not share > TRACE_MISS_WARN_SHARE:
+        return
+    warnings.warn(f"the truck missed the cycle's speed trace {share * 100:.0f} % of the time "
+                  f"(full pedal and still below it; warned above "
+                  f"{TRACE_MISS_WARN_SHARE * 100:.0f} %): the energy is that of the speeds this "
+                  "truck reaches, not of the cycle as given", DrayWarning, stacklevel=2)
+
+
+def _not_finite(d: dict, prefix: str = "") -> list[str]:
+    """``key = value`` of the NaN or infinite numbers of a summary (nested dicts too)."""
+    out = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out += _not_finite(v, f"{prefix}{k}.")
+        elif isinstance(v, float) and not math.isfinite(v):
+            out.append(f"{prefix}{k} = {v}")
+    return out
 
 
 def summary_dict(res) -> dict:
@@ -248,7 +455,7 @@ def performance_cmd(
     from dray.physics import load_truck
     from dray.physics.performance import LABELS, REFERENCE, REQUIREMENT, performance_table, standard_duty
 
-    names = list(truck) if truck else list(Truck)
+    names = [_truck_name(t) for t in truck] if truck else list(Truck)
     trucks = [load_truck(n) for n in names]  # every file checked before any run
     tables = {t.name: {**performance_table(t), **_prefixed(standard_duty(t))} for t in trucks}
     if as_json:

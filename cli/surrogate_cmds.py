@@ -156,7 +156,8 @@ def export_cmd(
     config: Annotated[Config, typer.Option(parser=Config.parse, help="Body configuration.")] =
         Config.container,
     strict: Annotated[bool, typer.Option(help="Refuse grid points outside the training "
-                                              "ranges.")] = False,
+                                              "ranges, and a --truck file that sets values "
+                                              "the surrogate does not see.")] = False,
     service_workbook: Annotated[Path | None, typer.Option(help="Also write a workbook that asks "
                                                                "a running 'dray serve' through "
                                                                "WEBSERVICE().")] = None,
@@ -192,8 +193,13 @@ def export_cmd(
         if service_workbook.suffix.lower() != ".xlsx":
             raise DrayUsageError(f"--service-workbook {service_workbook}: the file must end in "
                                  ".xlsx")
+        from dray.physics.library import is_path
         from dray.surrogate.predict import model_truck
 
+        if is_path(str(truck)):  # the workbook would ask about the library truck instead
+            raise DrayUsageError(f"--service-workbook with --truck {truck}: the service answers "
+                                 "library trucks only (dray trucks list); use --lookup-table for "
+                                 "a truck file")
         write_service_workbook(service_workbook, url=url, truck=model_truck(truck)[0])
         _log(f"wrote {service_workbook} (asks {url})")
 
@@ -236,29 +242,64 @@ def predict_cmd(
     compare_physics: Annotated[bool, typer.Option(help="Also run the full simulator.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON line per route.")] = False,
 ) -> None:
-    """Predict trip energy with the surrogate (milliseconds), with its interval."""
-    from dray.surrogate.predict import predict
+    """Predict trip energy with the surrogate (milliseconds), with its interval.
 
-    rows = predict(route, truck=truck, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
-                   config=config, battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c, port=port,
-                   month=month, day_type=day_type, wind_mps=wind_mps,
-                   wind_from_deg=wind_from_deg, model=model, model_name=model_name,
-                   strict=strict, compare_physics=compare_physics, tyre_class=tyre_class,
-                   start=start)
+    A folder (or a file of several routes) is answered route by route: a route that cannot be
+    answered is an error line naming its file, the others are answered, and the command exits
+    non-zero at the end."""
+    from dray.surrogate.predict import RouteFailure, iter_predict
+
+    rows = iter_predict(route, truck=truck, payload_kg=payload_kg, gross_mass_kg=gross_mass_kg,
+                        config=config, battery_kwh=battery_kwh, soc0=soc0, temp_c=temp_c,
+                        port=port, month=month, day_type=day_type, wind_mps=wind_mps,
+                        wind_from_deg=wind_from_deg, model=model, model_name=model_name,
+                        strict=strict, compare_physics=compare_physics, tyre_class=tyre_class,
+                        start=start)
+    failed: list[RouteFailure] = []
+    answered = 0
+    said: set[str] = set()  # a warning several routes share (the truck's) is printed once
     for r in rows:
+        if len(failed) == 1 and answered == 0:  # not the only route: say the first failure
+            _log(f"error: {_one_line(str(failed[0]))}")
+        if isinstance(r, RouteFailure):
+            failed.append(r)
+            if len(failed) > 1 or answered:
+                _log(f"error: {_one_line(str(r))}")
+            continue
+        answered += 1
         if as_json:
             typer.echo(json.dumps(r))
             continue
         key = "energy_kwh" if r["unit"] == "kWh" else "fuel_l"
         u = r["unit"]
         line = (f"{r['route']}: {r[key]:.1f} {u} ({r['per_100km']:.1f} {u}/100 km over "
-                f"{r['distance_km']:.1f} km), {r['interval_level'] * 100:.0f} % interval "
+                f"{r['distance_km']:.1f} km), {_percent(r['interval_level'])} % interval "
                 f"{r['interval_low']:.1f}..{r['interval_high']:.1f} {u}  [model {r['model']}]")
         if compare_physics:
             line += f"; physics {r['physics']:.1f} {u} ({r['difference_pct']:+.2f} %)"
         typer.echo(line)
         for w in r["warnings"]:
-            print(f"dray: warning: {w}", file=sys.stderr)
+            if w not in said:
+                said.add(w)
+                _log(f"warning: {_one_line(w)}")
+    if len(failed) == 1 and answered == 0:  # the only route: its error, as for one file
+        raise failed[0].error
+    if failed:  # after every other route's answer
+        from dray.physics.errors import DrayError
+
+        raise DrayError(f"{len(failed)} of {len(failed) + answered} routes could not be "
+                        "answered (named above)")
+
+
+def _percent(level: float) -> str:
+    """An interval level as a percentage: 0.9 (or 0.8999999999999999) is 90, 0.955 is 95.5."""
+    return f"{round(float(level) * 100.0, 2):g}"
+
+
+def _one_line(text: str) -> str:
+    from dray.cli.main import one_line
+
+    return one_line(text)
 
 
 def serve_cmd(

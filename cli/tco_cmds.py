@@ -16,7 +16,8 @@ tco_app = typer.Typer(name="tco", no_args_is_help=True,
 @tco_app.command("export")
 def export_cmd(
     out: Annotated[Path, typer.Option(help="Folder for the T3CO input set (new or empty, or "
-                                           "one written by dray tco export).")],
+                                           "one written by dray tco export and not changed "
+                                           "since).")],
     fleet: Annotated[list[Path] | None, typer.Option(help="A folder written by 'dray fleet "
                                                           "--out' (repeatable).")] = None,
     duty: Annotated[list[str] | None, typer.Option(
@@ -34,13 +35,22 @@ def export_cmd(
                                                                 "season's energy per mile at "
                                                                 "the annual miles) instead of "
                                                                 "the year's mean.")] = False,
+    strict: Annotated[bool, typer.Option(help="Refuse a --duty truck file that sets values the "
+                                              "surrogate does not see (before predicting) and "
+                                              "trips outside the model's training ranges; "
+                                              "refuse a --fleet run that warned of either.")] =
+        False,
 ) -> None:
-    """Write a complete T3CO input set, one vehicle and scenario per truck and duty."""
-    from dray.surrogate.t3co import duty_from_fleet, duty_from_text, write_inputs
+    """Write a complete T3CO input set, one vehicle and scenario per truck and duty.
 
-    duties = [d for f in fleet or [] for d in duty_from_fleet(f, by_season)]
-    duties += [d for t in duty or [] for d in duty_from_text(t, model, by_season)]
-    files = write_inputs(duties, out, prices=prices, life_years=life_years)
+    The output folder, the options, the fleet folders and the duty texts are checked before
+    anything is predicted; an existing folder is written into only when it holds nothing but
+    an earlier export's files, unchanged since (the list in its dray_tco.json), and T3CO's
+    results."""
+    from dray.surrogate.t3co import export
+
+    duties, files = export(out, fleet or [], duty or [], prices=prices, life_years=life_years,
+                           model=model, by_season=by_season, strict=strict)
     for d in duties:
         typer.echo(f"{d.name}: {d.energy_per_mile:.4g} {d.energy_unit} "
                    f"({'wall-side' if d.powertrain == 'electric' else 'diesel'}; mpgge "
@@ -56,11 +66,14 @@ def run_cmd(
                                                          "$DRAY_T3CO_PYTHON).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per truck.")] = False,
     plot: Annotated[Path | None, typer.Option(help="Bar chart of discounted TCO and $/mi "
-                                                   "(.png).")] = None,
+                                                   "(.png, .svg or .pdf).")] = None,
 ) -> None:
-    """Run T3CO on an exported folder and print each truck's TCO beside its energy."""
+    """Run T3CO on an exported folder and print each truck's TCO beside its energy.
+
+    The plot path and the folder's files are checked before T3CO runs."""
     from dray.surrogate.t3co import run_t3co
 
+    fmt = None if plot is None else plot_format(plot)
     res = run_t3co(folder, t3co_python)
     if as_json:
         for r in res:
@@ -76,11 +89,35 @@ def run_cmd(
             basis = next(r["energy_basis"] for r in res if r["powertrain"] == pt)
             typer.echo(f"energy basis, {pt}: {basis}")
     if plot is not None:
-        _plot(res, plot)
+        _plot(res, plot, fmt)
         typer.echo(f"dray: wrote {plot}", err=True)
 
 
-def _plot(res: list[dict], path: Path) -> None:
+PLOT_FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}  # suffix -> matplotlib format
+
+
+def plot_format(path: Path) -> str:
+    """The format of ``--plot PATH`` from its suffix (.png, .svg or .pdf, in any case),
+    checked before any work: another suffix or none, a folder, or a folder that does not
+    exist is a :class:`DrayUsageError` naming the path and what is valid."""
+    from dray.physics.errors import DrayUsageError
+
+    fmt = PLOT_FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        got = f"the suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise DrayUsageError(f"--plot {path}: {got} is not an image format dray writes; valid: "
+                             f"{', '.join(PLOT_FORMATS)}")
+    if path.is_dir():
+        raise DrayUsageError(f"--plot {path} is a folder; give a file name ending "
+                             f"{', '.join(PLOT_FORMATS)}")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise DrayUsageError(f"--plot {path}: the folder {folder} does not exist")
+    return fmt
+
+
+def _plot(res: list[dict], path: Path, fmt: str = "png") -> None:
+    """Discounted TCO [k$] and levelized cost [$/mi] per duty, written as ``fmt``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,5 +135,5 @@ def _plot(res: list[dict], path: Path) -> None:
     ax[1].set_yticks([])
     fig.suptitle("T3CO on dray's energy")
     fig.tight_layout()
-    atomic_write(path, lambda p: fig.savefig(p, dpi=100, format="png"))
+    atomic_write(path, lambda p: fig.savefig(p, dpi=100, format=fmt))
     plt.close(fig)

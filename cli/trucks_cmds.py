@@ -46,6 +46,7 @@ def list_cmd(as_json: Annotated[bool, typer.Option("--json", help="Print a JSON 
         return
     from rich.table import Table
 
+    from dray.cli.main import one_line
     from dray.cli.physics_cmds import _console
 
     for kind, title in (("truck", "trucks (--truck NAME)"), ("body", "bodies (--config NAME)")):
@@ -55,7 +56,8 @@ def list_cmd(as_json: Annotated[bool, typer.Option("--json", help="Print a JSON 
         tab.add_column("what")
         for e in entries:
             if e["kind"] == kind:
-                tab.add_row(e["name"], e.get("powertrain") or e.get("body_kind", ""), e["title"])
+                tab.add_row(*(one_line(x) for x in (e["name"], e.get("powertrain")
+                                                    or e.get("body_kind", ""), e["title"])))
         _console().print(tab)
 
 
@@ -96,14 +98,16 @@ def show_cmd(truck: Annotated[str, typer.Argument(help="A library truck or body 
         return
     from rich.table import Table
 
+    from dray.cli.main import one_line
     from dray.cli.physics_cmds import _console
 
-    tab = Table(title=f"{name} ({own})", title_justify="left", show_lines=False)
+    tab = Table(title=one_line(f"{name} ({own})"), title_justify="left", show_lines=False)
     for c in ("parameter", "value", "unit", "source"):
         tab.add_column(c, overflow="fold")
     for r in rows:
         src = r["source"] + (f" [inherited from {r['from']}]" if r["from"] else "")
-        tab.add_row(r["parameter"], _value_text(r["value"]), r["unit"], src)
+        tab.add_row(*(one_line(x) for x in (r["parameter"], _value_text(r["value"]), r["unit"],
+                                            src)))
     _console().print(tab)
 
 
@@ -112,6 +116,7 @@ def check_cmd(path: Annotated[str, typer.Argument(help="A truck file PATH.toml (
                                                       "truck name).")]) -> None:
     """Validate a truck file: strict keys, sources, physical ranges, consistency; print what it
     sets and what it inherits."""
+    from dray.cli.main import one_line
     from dray.physics import load_truck
     from dray.physics.library import read_truck
 
@@ -119,14 +124,14 @@ def check_cmd(path: Annotated[str, typer.Argument(help="A truck file PATH.toml (
     m = read_truck(path)
     inherited = m.inherited
     own = [k for k in m.origin if k not in inherited]
-    typer.echo(f"ok: {t.name} is a valid {t.powertrain} truck file ({t.about.title})")
-    typer.echo(f"  sets {len(own)} value(s): {', '.join(own) if own else '(none)'}")
+    typer.echo(one_line(f"ok: {t.name} is a valid {t.powertrain} truck file ({t.about.title})"))
+    typer.echo(one_line(f"  sets {len(own)} value(s): {', '.join(own) if own else '(none)'}"))
     if len(m.chain) > 1:
         by_file: dict[str, int] = {}
         for f in inherited.values():
             by_file[f] = by_file.get(f, 0) + 1
         for f, n in by_file.items():
-            typer.echo(f"  inherits {n} value(s) from {f}")
+            typer.echo(one_line(f"  inherits {n} value(s) from {f}"))
     typer.echo(f"  tractor {t.curb_mass_kg():,.0f} kg"
                + (f" with its default pack: {t.pack_energy_kwh(t.battery.default_size_kwh):.1f} "
                   f"kWh nominal from {t.parallel_count(t.battery.default_size_kwh)} x "

@@ -19,7 +19,6 @@ from dray.physics.sourced import (
     digest,
     increasing,
     known_sections,
-    optional,
     physical,
     read_toml,
     same_len,
@@ -36,16 +35,16 @@ DATA = resources.files("dray.datasets") / "data"
 class PortInfo:
     name: str
     title: str
-    terminal_lon: float
-    terminal_lat: float
-    terminal_elevation_m: float
+    terminal_lon: float = physical(-180.0, 180.0)
+    terminal_lat: float = physical(-90.0, 90.0)
+    terminal_elevation_m: float = physical(-100.0, 5000.0)
     climate_station: str
-    monthly_mean_temp_degf: Array
-    monthly_diurnal_range_degf: Array
-    daily_temp_sd_degc: Array
-    monthly_wind_mps: Array
-    monthly_wind_from_deg: Array
-    humidity: float
+    monthly_mean_temp_degf: Array = physical(-60.0, 120.0)
+    monthly_diurnal_range_degf: Array = physical(0.0, 60.0)
+    daily_temp_sd_degc: Array = physical(0.0, 20.0)
+    monthly_wind_mps: Array = physical(0.0, 30.0)
+    monthly_wind_from_deg: Array = physical(0.0, 360.0)
+    humidity: float = physical(0.0, 1.0)
 
     def _validate(self, where: str) -> None:
         for n in ("monthly_mean_temp_degf", "monthly_diurnal_range_degf", "daily_temp_sd_degc",
@@ -75,9 +74,9 @@ class Corridor:
     place_km: Array = physical(0.0, 1000.0)
     place_elevation_m: Array = physical(-100.0, 3000.0)
     beyond_rise_m_per_km: float = physical(-5.0, 5.0)
-    bridge_km: Array | None = optional()
-    bridge_height_m: Array | None = optional()
-    bridge_grade: Array | None = optional()
+    bridge_km: Array | None = physical(0.0, 1000.0, default=None)
+    bridge_height_m: Array | None = physical(0.0, 100.0, default=None)
+    bridge_grade: Array | None = physical(0.0, 0.12, default=None)
 
     def _validate(self, where: str) -> None:
         increasing(where, "place_km", self.place_km)

@@ -50,12 +50,18 @@ def _source_hash(numba_version: str, root: Path | None = None) -> str:
     return h.hexdigest()[:12]
 
 
+# numba settings that change the compiled code: a cache built with bounds checking or for
+# another CPU is never reused without them
+_CODE_SETTINGS = ("NUMBA_BOUNDSCHECK", "NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT")
+
+
 def _cache_dir(numba_version: str) -> str:
+    key = numba_version + "".join(f";{k}={os.environ.get(k, '')}" for k in _CODE_SETTINGS)
     base = os.environ.get("NUMBA_CACHE_DIR")
     if base:
-        return str(Path(base) / f"dray-{_source_hash(numba_version)}")
+        return str(Path(base) / f"dray-{_source_hash(key)}")
     root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return str(root / "dray" / f"numba-{_source_hash(numba_version)}")
+    return str(root / "dray" / f"numba-{_source_hash(key)}")
 
 
 class _Deferred:

@@ -32,6 +32,7 @@ import numpy as np
 
 from ._jit import jit, jit_inline
 from .engine import RPM, full_load_torque
+from .errors import ParameterError
 from .sourced import Array, decreasing, physical, same_len
 
 GearTables = namedtuple("GearTables", "ratios efficiencies upshift_full_rads")
@@ -167,28 +168,41 @@ class Transmission:
     final_drive_efficiency: float = physical(0.8, 1.0)
     shift_time_s: float = physical(0.0, 5.0)
     input_torque_max_nm: float = physical(300.0, 5000.0)
-    launch_gears: int
-    launch_accel_mps2: float
-    upshift_reserve_mps2: float
-    shift_hold_s: float
-    upshift_speed_light_rpm: float
-    upshift_speed_full_rpm: Array
-    downshift_speed_light_rpm: float
-    downshift_speed_full_rpm: float
-    upshift_margin_rpm: float
-    downshift_accel_max_mps2: float
-    downshift_overspeed_share: float
-    kickdown_force_gain: float
-    kickdown_upshift_share: float
-    controller_filter_s: float
-    launch_shift_speed_mps: float
-    inertia_kgm2: float
+    launch_gears: int = physical(1, 20)  # and at most the number of gears (_validate)
+    launch_accel_mps2: float = physical(0.0, 3.0)
+    upshift_reserve_mps2: float = physical(0.0, 2.0)
+    shift_hold_s: float = physical(0.0, 60.0)
+    upshift_speed_light_rpm: float = physical(500.0, 3500.0)
+    upshift_speed_full_rpm: Array = physical(500.0, 3500.0)
+    downshift_speed_light_rpm: float = physical(300.0, 3000.0)
+    downshift_speed_full_rpm: float = physical(300.0, 3000.0)
+    upshift_margin_rpm: float = physical(0.0, 1000.0)
+    downshift_accel_max_mps2: float = physical(-2.0, 2.0)
+    downshift_overspeed_share: float = physical(0.5, 1.0)
+    kickdown_force_gain: float = physical(1.0, 3.0)
+    kickdown_upshift_share: float = physical(0.5, 1.0)
+    controller_filter_s: float = physical(0.01, 30.0)  # a time constant: > 0
+    launch_shift_speed_mps: float = physical(0.01, 5.0)
+    inertia_kgm2: float = physical(0.0, 5.0)
 
     def _validate(self, where: str) -> None:
         same_len(where, "ratios", self.ratios, "efficiencies", self.efficiencies)
         same_len(where, "ratios", self.ratios, "upshift_speed_full_rpm",
                  self.upshift_speed_full_rpm)
         decreasing(where, "ratios", self.ratios, "from first to top gear")
+        n = self.ratios.size
+        if self.launch_gears > n:
+            raise ParameterError(f"{where}.launch_gears = {self.launch_gears} exceeds the "
+                                 f"{n} gears of ratios (valid: 1..{n})")
+        if not self.downshift_speed_light_rpm < self.upshift_speed_light_rpm:
+            raise ParameterError(f"{where}: downshift_speed_light_rpm "
+                                 f"({self.downshift_speed_light_rpm:g}) must be below "
+                                 f"upshift_speed_light_rpm ({self.upshift_speed_light_rpm:g})")
+        low = float(np.min(self.upshift_speed_full_rpm))
+        if not self.downshift_speed_full_rpm < low:
+            raise ParameterError(f"{where}: downshift_speed_full_rpm "
+                                 f"({self.downshift_speed_full_rpm:g}) must be below every "
+                                 f"upshift_speed_full_rpm (lowest {low:g})")
 
 
 def pack(tr: Transmission) -> dict:

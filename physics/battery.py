@@ -249,34 +249,51 @@ def deliver(p, st, led, p_batt, t_amb, q_btms, dt):
 
 
 # --------------------------------------------------------------------------- parameters
+# Specific energy no lithium-ion cell reaches: production NMC/graphite-silicon cells are at
+# 250..300 Wh/kg (the library's LG M50T: 268), the best announced cells about 400-500.
+CELL_SPECIFIC_ENERGY_MAX_WH_PER_KG = 500.0
+
+
 @dataclass(frozen=True)
 class CellSpec:
     """Cell file [cell]: datasheet values and the BMS current limits."""
 
     chemistry: str
-    capacity_ah: float
-    mass_kg: float
-    voltage_min_v: float
-    voltage_max_v: float
-    current_discharge_max_a: float
-    current_charge_max_a: float
-    charge_derate_temp_degc: Array
-    charge_derate_factor: Array
-    heat_capacity_j_per_k: float
-    energy_nominal_wh: float
+    capacity_ah: float = physical(0.1, 500.0)
+    mass_kg: float = physical(0.01, 10.0)
+    voltage_min_v: float = physical(1.0, 4.0)
+    voltage_max_v: float = physical(2.0, 5.0)
+    current_discharge_max_a: float = physical(0.1, 5000.0)
+    current_charge_max_a: float = physical(0.1, 5000.0)
+    charge_derate_temp_degc: Array = physical(-60.0, 80.0)
+    charge_derate_factor: Array = physical(0.0, 1.0)
+    heat_capacity_j_per_k: float = physical(1.0, 100000.0)
+    energy_nominal_wh: float = physical(0.1, 2000.0)
 
     def _validate(self, where: str) -> None:
         increasing(where, "charge_derate_temp_degc", self.charge_derate_temp_degc)
         same_len(where, "charge_derate_temp_degc", self.charge_derate_temp_degc,
                  "charge_derate_factor", self.charge_derate_factor)
+        if not self.voltage_min_v < self.voltage_max_v:
+            raise ParameterError(f"{where}: voltage_min_v ({self.voltage_min_v:g} V) must be "
+                                 f"below voltage_max_v ({self.voltage_max_v:g} V)")
+        lo, hi = self.capacity_ah * self.voltage_min_v, self.capacity_ah * self.voltage_max_v
+        if not lo <= self.energy_nominal_wh <= hi:
+            raise ParameterError(f"{where}: energy_nominal_wh = {self.energy_nominal_wh:g} Wh does "
+                                 f"not fit capacity_ah x the voltage window ({lo:g}..{hi:g} Wh)")
+        specific = self.energy_nominal_wh / self.mass_kg
+        if specific > CELL_SPECIFIC_ENERGY_MAX_WH_PER_KG:
+            raise ParameterError(f"{where}: energy_nominal_wh / mass_kg = {specific:.0f} Wh/kg "
+                                 f"exceeds {CELL_SPECIFIC_ENERGY_MAX_WH_PER_KG:g} Wh/kg, beyond "
+                                 "any lithium-ion cell")
 
 
 @dataclass(frozen=True)
 class Ocv:
     """Cell file [ocv]: open-circuit voltage against SoC."""
 
-    soc: Array
-    voltage_v: Array
+    soc: Array = physical(0.0, 1.0)
+    voltage_v: Array = physical(0.5, 5.0)
 
     def _validate(self, where: str) -> None:
         increasing(where, "soc", self.soc)
@@ -291,13 +308,13 @@ class Ocv:
 class Ecm:
     """Cell file [ecm]: 1-RC parameters against SoC at the reference temperature, Arrhenius."""
 
-    soc: Array
-    r0_ohm: Array
-    r1_ohm: Array
-    c1_f: Array
-    activation_r0_j_per_mol: float
-    activation_r1_j_per_mol: float
-    reference_temp_degc: float
+    soc: Array = physical(0.0, 1.0)
+    r0_ohm: Array = physical(1e-05, 1.0)
+    r1_ohm: Array = physical(1e-05, 1.0)
+    c1_f: Array = physical(1.0, 1000000.0)
+    activation_r0_j_per_mol: float = physical(0.0, 100000.0)
+    activation_r1_j_per_mol: float = physical(0.0, 100000.0)
+    reference_temp_degc: float = physical(-20.0, 60.0)
 
     def _validate(self, where: str) -> None:
         increasing(where, "soc", self.soc)
@@ -319,17 +336,17 @@ class BatteryPack:
     usable_soc_max: float = physical(0.5, 1.0)
     default_soc0: float = physical(0.05, 1.0)
     cell_to_pack_mass_ratio: float = physical(0.3, 1.0)
-    housing_heat_capacity_j_per_k_per_kwh: float
-    housing_to_ambient_w_per_k_per_kwh: float
-    cell_to_housing_k_per_w: float
-    heater_heat_kw_per_kwh: float
-    chiller_heat_kw_per_kwh: float
-    heater_cop: float
-    chiller_cop: float
-    heat_on_below_degc: float
-    heat_off_above_degc: float
-    cool_on_above_degc: float
-    cool_off_below_degc: float
+    housing_heat_capacity_j_per_k_per_kwh: float = physical(10.0, 20000.0)
+    housing_to_ambient_w_per_k_per_kwh: float = physical(0.001, 10.0)
+    cell_to_housing_k_per_w: float = physical(0.01, 100.0)
+    heater_heat_kw_per_kwh: float = physical(0.0, 1.0)
+    chiller_heat_kw_per_kwh: float = physical(0.0, 1.0)
+    heater_cop: float = physical(0.5, 8.0)
+    chiller_cop: float = physical(0.5, 8.0)
+    heat_on_below_degc: float = physical(-40.0, 60.0)
+    heat_off_above_degc: float = physical(-40.0, 60.0)
+    cool_on_above_degc: float = physical(-40.0, 60.0)
+    cool_off_below_degc: float = physical(-40.0, 60.0)
 
     def _validate(self, where: str) -> None:
         if not self.usable_soc_min < self.default_soc0 <= self.usable_soc_max:

@@ -30,7 +30,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .auxiliaries import check_temperature_curves, duty_for_average, duty_on
 from .interp import interp1
-from .sourced import Array, increasing, same_len
+from .sourced import Array, increasing, physical, same_len
 
 DieselAuxTables = namedtuple("DieselAuxTables", "speed_rpm fan_kw hvac_kw air_brake_kw "
                                                 "steering_kw coolant_pump_kw oil_pump_kw "
@@ -81,30 +81,30 @@ def book(led, st, dt):
 class DieselAux:
     """Truck file [auxiliaries] of the diesel truck: curves over engine speed and duties."""
 
-    speed_axis_rpm: Array
-    engine_fan_kw: Array
-    engine_fan_period_s: float
-    engine_fan_duty: float
-    engine_fan_phase: float
-    hvac_kw: Array
-    hvac_period_s: float
-    hvac_phase: float
-    hvac_reference_rpm: float
-    hvac_load_temp_degc: Array
-    hvac_load_kw: Array
-    air_brake_kw: Array
-    air_brake_period_s: float
-    air_brake_phase: float
-    air_brake_duty_temp_degc: Array
-    air_brake_duty: Array
-    power_steering_kw: Array
-    power_steering_period_s: float
-    power_steering_duty: float
-    power_steering_phase: float
-    coolant_pump_kw: Array
-    oil_pump_kw: Array
-    transmission_pump_kw: float
-    electrical_kw: float
+    speed_axis_rpm: Array = physical(300.0, 3500.0)
+    engine_fan_kw: Array = physical(0.0, 60.0)
+    engine_fan_period_s: float = physical(1.0, 3600.0)
+    engine_fan_duty: float = physical(0.0, 1.0)
+    engine_fan_phase: float = physical(0.0, 1.0)
+    hvac_kw: Array = physical(0.0, 20.0)
+    hvac_period_s: float = physical(1.0, 3600.0)
+    hvac_phase: float = physical(0.0, 1.0)
+    hvac_reference_rpm: float = physical(400.0, 3000.0)
+    hvac_load_temp_degc: Array = physical(-60.0, 60.0)
+    hvac_load_kw: Array = physical(0.0, 20.0)
+    air_brake_kw: Array = physical(0.0, 15.0)
+    air_brake_period_s: float = physical(1.0, 3600.0)
+    air_brake_phase: float = physical(0.0, 1.0)
+    air_brake_duty_temp_degc: Array = physical(-60.0, 60.0)
+    air_brake_duty: Array = physical(0.0, 1.0)
+    power_steering_kw: Array = physical(0.0, 20.0)
+    power_steering_period_s: float = physical(1.0, 3600.0)
+    power_steering_duty: float = physical(0.0, 1.0)
+    power_steering_phase: float = physical(0.0, 1.0)
+    coolant_pump_kw: Array = physical(0.0, 10.0)
+    oil_pump_kw: Array = physical(0.0, 10.0)
+    transmission_pump_kw: float = physical(0.0, 5.0)
+    electrical_kw: float = physical(0.0, 10.0)
 
     def _validate(self, where: str) -> None:
         increasing(where, "speed_axis_rpm", self.speed_axis_rpm)

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 from ._jit import jit, jit_inline
 from .interp import grid_index, lerp
+from .sourced import physical
 
 
 @jit_inline
@@ -134,18 +135,25 @@ def integrate(p, st, full_pedal, dt):
 class Driver:
     """drivers.toml [NAME]: one driver calibration."""
 
-    speed_factor: float
-    accel_max_mps2: float
-    accel_fade_speed_mps: float
-    accel_fade_drop: float
-    decel_comfort_mps2: float
-    decel_max_mps2: float
-    speed_gain_per_s: float
-    integral_gain_per_s2: float
-    integral_limit_mps2: float
-    windup_band_mps: float
-    stop_brake_share: float
-    preview_s: float
+    speed_factor: float = physical(0.5, 1.5)
+    accel_max_mps2: float = physical(0.05, 3.0)
+    accel_fade_speed_mps: float = physical(1.0, 50.0)
+    accel_fade_drop: float = physical(0.0, 1.0)
+    decel_comfort_mps2: float = physical(0.05, 5.0)
+    decel_max_mps2: float = physical(0.1, 10.0)
+    speed_gain_per_s: float = physical(0.01, 10.0)
+    integral_gain_per_s2: float = physical(0.0, 10.0)
+    integral_limit_mps2: float = physical(0.0, 5.0)
+    windup_band_mps: float = physical(0.0, 20.0)
+    stop_brake_share: float = physical(0.1, 1.0)
+    preview_s: float = physical(0.0, 30.0)
+
+    def _validate(self, where: str) -> None:
+        if self.decel_comfort_mps2 > self.decel_max_mps2:
+            from .errors import ParameterError
+
+            raise ParameterError(f"{where}: decel_comfort_mps2 ({self.decel_comfort_mps2:g}) "
+                                 f"exceeds decel_max_mps2 ({self.decel_max_mps2:g} m/s^2)")
 
 
 def pack(d: Driver) -> dict:

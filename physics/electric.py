@@ -73,13 +73,13 @@ class Motor:
     continuous_power_kw: float = physical(10.0, 1000.0)
     continuous_torque_nm: float = physical(20.0, 10_000.0)
     max_speed_rpm: float = physical(1000.0, 30_000.0)
-    loss_copper_w_per_nm2: float
-    loss_iron_w_per_rads15: float
-    loss_windage_w_per_rads3: float
-    loss_fixed_w: float
-    rotor_inertia_kgm2: float
-    regen_fade_high_mps: float
-    regen_fade_low_mps: float
+    loss_copper_w_per_nm2: float = physical(0.0, 1.0)
+    loss_iron_w_per_rads15: float = physical(0.0, 10.0)
+    loss_windage_w_per_rads3: float = physical(0.0, 0.001)
+    loss_fixed_w: float = physical(0.0, 10000.0)
+    rotor_inertia_kgm2: float = physical(0.01, 5.0)
+    regen_fade_high_mps: float = physical(0.0, 10.0)
+    regen_fade_low_mps: float = physical(0.0, 10.0)
 
     def _validate(self, where: str) -> None:
         if self.continuous_torque_nm > self.peak_torque_nm:
@@ -88,6 +88,10 @@ class Motor:
         if self.continuous_power_kw > self.peak_power_kw:
             raise ParameterError(f"{where}: continuous_power_kw = {self.continuous_power_kw:g} "
                                  f"kW exceeds peak_power_kw = {self.peak_power_kw:g} kW")
+        if not self.regen_fade_low_mps < self.regen_fade_high_mps:
+            raise ParameterError(f"{where}: regen_fade_low_mps ({self.regen_fade_low_mps:g} m/s) "
+                                 f"must be below regen_fade_high_mps "
+                                 f"({self.regen_fade_high_mps:g} m/s)")
 
 
 @dataclass(frozen=True)
@@ -100,12 +104,12 @@ class Gearbox:
     final_drive_efficiency: float = physical(0.8, 1.0)
     wheel_end_ratio: float = physical(1.0, 10.0)
     wheel_end_efficiency: float = physical(0.8, 1.0)
-    shift_time_s: float
-    shift_hold_s: float
-    shift_gain_min_kw: float
-    shift_gain_min_share: float
-    overspeed_share: float
-    start_speed_share: float
+    shift_time_s: float = physical(0.0, 5.0)
+    shift_hold_s: float = physical(0.0, 60.0)
+    shift_gain_min_kw: float = physical(0.0, 50.0)
+    shift_gain_min_share: float = physical(0.0, 1.0)
+    overspeed_share: float = physical(0.5, 1.0)
+    start_speed_share: float = physical(0.1, 1.0)
 
     def _validate(self, where: str) -> None:
         same_len(where, "ratios", self.ratios, "efficiencies", self.efficiencies)

@@ -30,7 +30,7 @@ import numpy as np
 from ._jit import jit, jit_inline
 from .auxiliaries import check_temperature_curves, duty_for_average, duty_on
 from .interp import interp1
-from .sourced import Array
+from .sourced import Array, physical
 
 AuxTables = namedtuple("AuxTables", "hvac_temp_c hvac_kw air_brake_temp_c air_brake_duty")
 
@@ -73,27 +73,27 @@ def book(led, st, btms, dt):
 class ElectricAux:
     """Truck file [auxiliaries] of the battery-electric truck."""
 
-    hvac_kw: float
-    hvac_period_s: float
-    hvac_phase: float
-    hvac_load_temp_degc: Array
-    hvac_load_kw: Array
-    air_brake_kw: float
-    air_brake_period_s: float
-    air_brake_phase: float
-    air_brake_duty_temp_degc: Array
-    air_brake_duty: Array
-    power_steering_kw: float
-    power_steering_period_s: float
-    power_steering_duty: float
-    power_steering_phase: float
-    cooling_fan_kw: float
-    cooling_fan_period_s: float
-    cooling_fan_duty: float
-    cooling_fan_phase: float
-    em_cooling_pump_kw: float
-    transmission_pump_kw: float
-    electrical_kw: float
+    hvac_kw: float = physical(0.0, 30.0)
+    hvac_period_s: float = physical(1.0, 3600.0)
+    hvac_phase: float = physical(0.0, 1.0)
+    hvac_load_temp_degc: Array = physical(-60.0, 60.0)
+    hvac_load_kw: Array = physical(0.0, 30.0)
+    air_brake_kw: float = physical(0.0, 15.0)
+    air_brake_period_s: float = physical(1.0, 3600.0)
+    air_brake_phase: float = physical(0.0, 1.0)
+    air_brake_duty_temp_degc: Array = physical(-60.0, 60.0)
+    air_brake_duty: Array = physical(0.0, 1.0)
+    power_steering_kw: float = physical(0.0, 20.0)
+    power_steering_period_s: float = physical(1.0, 3600.0)
+    power_steering_duty: float = physical(0.0, 1.0)
+    power_steering_phase: float = physical(0.0, 1.0)
+    cooling_fan_kw: float = physical(0.0, 20.0)
+    cooling_fan_period_s: float = physical(1.0, 3600.0)
+    cooling_fan_duty: float = physical(0.0, 1.0)
+    cooling_fan_phase: float = physical(0.0, 1.0)
+    em_cooling_pump_kw: float = physical(0.0, 5.0)
+    transmission_pump_kw: float = physical(0.0, 5.0)
+    electrical_kw: float = physical(0.0, 10.0)
 
     def _validate(self, where: str) -> None:
         check_temperature_curves(where, self)

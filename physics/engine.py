@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import jit, jit_inline
+from .errors import ParameterError
 from .interp import interp1, interp2_regular
 from .lubricant import viscosity_ratio, walther_constants
 from .sourced import Array, increasing, physical, same_len
@@ -55,23 +56,74 @@ class Engine:
     launch_speed_rpm: float = physical(500.0, 1500.0)
     full_load_speed_rpm: Array = physical(300.0, 3500.0)
     full_load_torque_nm: Array = physical(0.0, 4500.0)
-    fmep_a_kpa: float
-    fmep_b_kpa_per_rpm: float
-    fmep_c_kpa_per_rpm2: float
-    willans_e0: float
-    willans_speed_opt_rpm: float
-    willans_k_speed: float
-    willans_load_opt: float
-    willans_k_load: float
-    inertia_kgm2: float
-    fuel_density_kg_per_l: float
-    fuel_lhv_mj_per_kg: float
-    fuel_cut_margin_rpm: float
+    # friction mean effective pressure a + b n + c n^2 (heavy-duty diesels: ~100..250 kPa
+    # over the speed range, Heywood, Internal Combustion Engine Fundamentals, 2nd ed., ch. 13)
+    fmep_a_kpa: float = physical(0.0, 300.0)
+    fmep_b_kpa_per_rpm: float = physical(0.0, 0.2)
+    fmep_c_kpa_per_rpm2: float = physical(0.0, 1e-4)
+    willans_e0: float = physical(0.2, 0.65)  # indicated efficiency at the optimum
+    willans_speed_opt_rpm: float = physical(600.0, 3000.0)
+    willans_k_speed: float = physical(0.0, 2.0)
+    willans_load_opt: float = physical(0.0, 1.0)
+    willans_k_load: float = physical(0.0, 2.0)
+    inertia_kgm2: float = physical(0.3, 15.0)
+    # from HVO (~0.78 kg/L, 44 MJ/kg) to biodiesel (~0.88 kg/L, 37 MJ/kg)
+    fuel_density_kg_per_l: float = physical(0.70, 0.95)
+    fuel_lhv_mj_per_kg: float = physical(35.0, 48.0)
+    fuel_cut_margin_rpm: float = physical(0.0, 1000.0)
 
     def _validate(self, where: str) -> None:
         increasing(where, "full_load_speed_rpm", self.full_load_speed_rpm)
         same_len(where, "full_load_speed_rpm", self.full_load_speed_rpm,
                  "full_load_torque_nm", self.full_load_torque_nm)
+        top = float(self.full_load_speed_rpm[-1])
+        if not self.idle_speed_rpm < self.launch_speed_rpm < top:
+            raise ParameterError(f"{where}: the speeds must satisfy idle_speed_rpm "
+                                 f"({self.idle_speed_rpm:g}) < launch_speed_rpm "
+                                 f"({self.launch_speed_rpm:g}) < the full-load curve's last "
+                                 f"speed ({top:g} rpm, the governor)")
+        t_launch = float(np.interp(self.launch_speed_rpm, self.full_load_speed_rpm,
+                                   self.full_load_torque_nm))
+        if t_launch <= 0.0:
+            raise ParameterError(f"{where}: the full-load torque at launch_speed_rpm "
+                                 f"({self.launch_speed_rpm:g} rpm) is {t_launch:g} N m; the "
+                                 "clutch needs torque to start the truck")
+        check_fuel_model(self, where)
+
+
+# Peak brake thermal efficiency a fuel model may reach.  Production heavy-duty diesels reach
+# about 0.44..0.47; the US DOE SuperTruck II programme's demonstrator engines reached 0.55
+# (its target), the highest demonstrated for the class.  Below 0.25 no heavy diesel runs.
+BRAKE_EFFICIENCY_RANGE = (0.25, 0.55)
+
+
+def check_fuel_model(engine: Engine, where: str) -> None:
+    """The Willans/FMEP model as a whole: the indicated efficiency positive over the fuel
+    map's speeds and torques (else the fuel rate is negative or infinite) and the peak brake
+    thermal efficiency inside :data:`BRAKE_EFFICIENCY_RANGE`."""
+    rpm = np.linspace(min(400.0, engine.idle_speed_rpm), float(engine.full_load_speed_rpm[-1]),
+                      60)
+    frac = np.linspace(0.0, 1.0, 41)
+    t_max = float(np.max(engine.full_load_torque_nm))
+    e_ind = willans_efficiency(engine, rpm[:, None], (frac * t_max)[None, :])
+    if not np.all(e_ind > 0.0):
+        i, j = np.unravel_index(int(np.argmin(e_ind)), e_ind.shape)
+        raise ParameterError(
+            f"{where}: the Willans efficiency is {float(e_ind[i, j]):.3g} at {rpm[i]:.0f} rpm "
+            f"and {frac[j] * t_max:.0f} N m (willans_e0 {engine.willans_e0:g}, willans_k_speed "
+            f"{engine.willans_k_speed:g}, willans_k_load {engine.willans_k_load:g}); it must "
+            "stay positive over the whole map")
+    t_full = np.interp(rpm, engine.full_load_speed_rpm, engine.full_load_torque_nm)
+    torque = frac[None, :] * t_full[:, None]
+    p_brake = torque * (rpm * RPM)[:, None]
+    p_fuel = (p_brake + friction_power_w(engine, rpm)[:, None]) / e_ind
+    eta = np.divide(p_brake, p_fuel, out=np.zeros_like(p_brake), where=p_fuel > 0.0)
+    peak = float(np.max(eta))
+    lo, hi = BRAKE_EFFICIENCY_RANGE
+    if not lo <= peak <= hi:
+        raise ParameterError(
+            f"{where}: the fuel model's peak brake thermal efficiency is {peak:.3f}, outside "
+            f"the physical range {lo:g}..{hi:g} (willans_e0 and the fmep_* terms set it)")
 
 
 def friction_power_w(engine: Engine, rpm):

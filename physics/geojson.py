@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DrayWarning, RouteError, loads_json, shown
+from .errors import DrayWarning, RouteError, did_you_mean, loads_json, shown
 from .route import (
     DEFAULT_DS_M,
     DEFAULT_SMOOTH_M,
@@ -103,6 +103,110 @@ def _feature_limit(props: dict, where: str) -> tuple[float | None, str]:
     return None, ""
 
 
+# --------------------------------------------------------------------------- stop points
+# A stop point (a signal, a gate, a terminal) lies on its road or beside it: a GPS fix or a
+# geocoder puts it within metres to tens of metres, a terminal's point may sit on its gate
+# complex or in its yard beside the access road (a terminal is about 1 km deep:
+# data/terminal.toml).  Farther than this from every part of the route it belongs to another
+# road (lon and lat swapped, a point of another route, of another continent) and would be
+# snapped silently to the nearest vertex, far from where it is: refused.
+STOP_MAX_OFFSET_M = 500.0
+EARTH_RADIUS_M = 6_371_008.8  # mean radius (IUGG): the offset's bound needs no ellipsoid
+# the properties of a stop Point, by kind (besides ``route``, the FeatureCollection's route
+# name that dray predict groups by); a property outside these is refused (a misspelled
+# ``queue_minutes`` would otherwise leave the default in place without a word)
+STOP_POINT_KEYS = ("stop", "dwell_s")
+TERMINAL_POINT_KEYS = ("stop", "queue_min", "terminal_min")
+ROUTE_PROPERTY = "route"
+# descriptive properties a map tool or a user adds to a point: accepted, never read
+NOTE_KEYS = ("name", "description", "title", "id", "ref", "note", "comment")
+
+
+def _stop_keys(props: dict, kind: str, name: str) -> None:
+    """Refuse a property of a ``kind`` stop Point that dray does not read (naming it, the
+    closest valid one and the valid ones)."""
+    own = TERMINAL_POINT_KEYS if kind == "terminal" else STOP_POINT_KEYS
+    other = STOP_POINT_KEYS if kind == "terminal" else TERMINAL_POINT_KEYS
+    valid = [*own, ROUTE_PROPERTY]
+    for key in props:
+        if key in valid or key in NOTE_KEYS:
+            continue
+        if key in other:
+            raise RouteError(f"route '{name}': property {key} does not apply to a '{kind}' stop "
+                             f"point; its properties: {', '.join(valid)}")
+        hint = did_you_mean(key, valid) if isinstance(key, str) else ""
+        raise RouteError(f"route '{name}': '{kind}' stop point property {shown(key)} is unknown"
+                         f"{hint}; valid: {', '.join(valid)} (and notes, not read: "
+                         f"{', '.join(NOTE_KEYS)})")
+
+
+def _stop_like(props: dict, name: str) -> None:
+    """A Point without a ``stop`` property is not read; refuse one whose properties say it
+    was meant as a stop (``Stop``, ``dwell_s``, ``queue_minutes``, ...)."""
+    values = [k for k in (*STOP_POINT_KEYS, *TERMINAL_POINT_KEYS) if k != "stop"]
+    for key in props:
+        if not isinstance(key, str):
+            continue
+        if key.strip().casefold() == "stop":
+            raise RouteError(f"route '{name}': a Point's property {shown(key)} is not 'stop' "
+                             "(property names are case-sensitive: write \"stop\")")
+        close = key if key in values else _close(key, values)
+        if close:
+            raise RouteError(f"route '{name}': a Point with property {shown(key)} but no 'stop' "
+                             f"property is not read; add \"stop\": \"terminal\" (queue_min, "
+                             f"terminal_min) or a stop type with dwell_s")
+
+
+def _close(key: str, options) -> str:
+    """The option ``key`` is a likely misspelling of, or ''."""
+    import difflib
+
+    close = difflib.get_close_matches(key, list(options), n=1, cutoff=0.75)
+    return close[0] if close else ""
+
+
+def _unit_vectors(lon_deg, lat_deg) -> np.ndarray:
+    lon, lat = np.radians(lon_deg), np.radians(lat_deg)
+    return np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1)
+
+
+def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Angles [rad] between unit vectors (atan2 of the cross and dot products: exact for
+    small angles, where arccos of the dot loses the digits)."""
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, axis=-1))
+
+
+def offset_m(point, lon_lat: np.ndarray, near: int | None = None) -> float:
+    """Distance [m] on the sphere from ``point`` (lon, lat) to the polyline ``lon_lat``
+    (vertices in order): to the nearest vertex or the nearest point along a segment (great
+    circle).  ``near``: the index of a vertex close to the point; when it is within
+    :data:`STOP_MAX_OFFSET_M` that distance is returned without the search."""
+    p = _unit_vectors(float(point[0]), float(point[1]))
+    if near is not None:
+        d = float(_angle(_unit_vectors(lon_lat[near, 0], lon_lat[near, 1]), p)) * EARTH_RADIUS_M
+        if d <= STOP_MAX_OFFSET_M:
+            return d
+    v = _unit_vectors(lon_lat[:, 0], lon_lat[:, 1])
+    best = float(np.min(_angle(v, p)))
+    a, b = v[:-1], v[1:]
+    n = np.cross(a, b)
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > 1e-15
+    a, b, n = a[ok], b[ok], n[ok] / norm[ok, None]
+    s = n @ p  # sine of the angle off each segment's great circle
+    c = p - s[:, None] * n  # the point's foot on the circle (not normalised: only its side)
+    inside = ((np.sum(np.cross(a, c) * n, axis=1) >= 0.0)
+              & (np.sum(np.cross(c, b) * n, axis=1) >= 0.0))
+    if np.any(inside):
+        best = min(best, float(np.min(np.arcsin(np.minimum(np.abs(s[inside]), 1.0)))))
+    return best * EARTH_RADIUS_M
+
+
+def _km(d_m: float) -> str:
+    return (f"{d_m / 1e3:,.0f} km" if d_m >= 1e4 else f"{d_m / 1e3:.1f} km" if d_m >= 1e3
+            else f"{d_m:.0f} m")
+
+
 # --------------------------------------------------------------------------- GeoJSON
 def read_geojson(path: str | Path, **kwargs) -> Route:
     """Read a route from a GeoJSON (RFC 7946) or GraphHopper JSON file; see :func:`parse_geojson`."""
@@ -130,7 +234,12 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
     ``stop`` property (``signal``, ``stop_sign``, ``gate``, ``stop``) and an
     optional ``dwell_s`` become stop points, projected to the nearest vertex; a Point with
     ``"stop": "terminal"`` (optional ``queue_min``, ``terminal_min``) is a marine-terminal
-    visit there (:mod:`dray.physics.terminal`: gate queue, moves inside, exit gate).
+    visit there (:mod:`dray.physics.terminal`: gate queue, moves inside, exit gate).  A
+    ``MultiPoint`` is a stop at each of its positions.  A stop point farther than
+    :data:`STOP_MAX_OFFSET_M` (500 m) from the route, a stop property dray does not read
+    (besides ``route`` and the notes ``name``, ``description``, ...), and terminal visits
+    closer than 100 m to each other or of more than a driver's 14 h on duty in all
+    (:func:`dray.physics.terminal.check_visits`) are refused.
     GraphHopper responses (``paths[0].points`` as GeoJSON,
     ``details.max_speed`` as ``[from, to, km/h]``) are accepted too.
     """
@@ -204,18 +313,28 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
     for pt, props in points:
         kind = props.get("stop")
         if not isinstance(kind, str) or (kind not in STOP_DWELL_S and kind != "terminal"):
-            raise RouteError(f"route '{name}': stop type {shown(kind)} unknown; valid: "
+            hint = did_you_mean(kind, [*STOP_DWELL_S, "terminal"]) if isinstance(kind, str) else ""
+            raise RouteError(f"route '{name}': stop type {shown(kind)} unknown{hint}; valid: "
                              f"{', '.join([*STOP_DWELL_S, 'terminal'])}")
+        _stop_keys(props, kind, name)
         # nearest vertex by local planar distance
         kx = np.cos(np.radians(pt[1])) * (ll[:, 0] - pt[0])
         ky = ll[:, 1] - pt[1]
         j = int(np.argmin(kx * kx + ky * ky))
-        if kind == "terminal":
-            visits.append((float(dist[j]), _visit(props, name)))
-            continue
-        dw = props.get("dwell_s", STOP_DWELL_S[kind])
+        visit = _visit(props, name) if kind == "terminal" else None
+        dw = props.get("dwell_s", STOP_DWELL_S[kind]) if visit is None else 0.0
         if isinstance(dw, bool) or not isinstance(dw, (int, float)) or not 0 <= dw <= 3600:
             raise RouteError(f"route '{name}': stop dwell_s = {shown(dw)} outside 0..3600 s")
+        off = offset_m(pt, ll, j)
+        if off > STOP_MAX_OFFSET_M:
+            raise RouteError(f"route '{name}': '{kind}' stop point at "
+                             f"{shown([round(float(x), 6) for x in pt[:2]], 60)} is {_km(off)} "
+                             f"from the route; a stop point must lie within "
+                             f"{STOP_MAX_OFFSET_M:g} m of its road (lon and lat swapped? a "
+                             "point of another route?)")
+        if visit is not None:
+            visits.append((float(dist[j]), visit))
+            continue
         stops.append((float(dist[j]), float(dw)))
         if kind == "gate":
             gates.append(float(dist[j]))
@@ -225,8 +344,9 @@ def parse_geojson(text_or_obj: str | dict, *, name: str = "route", ds_m: float =
     route = build_route(dist, ele, lim, heading, stops, name=name, ds_m=ds_m, smooth_m=smooth_m,
                         metadata=meta)
     if visits:
-        from .terminal import with_visit
+        from .terminal import check_visits, with_visit
 
+        check_visits([a for a, _ in visits], [v for _, v in visits], name)
         for at, visit in sorted(visits, key=lambda x: -x[0]):  # last first: positions hold
             route = with_visit(route, min(at, route.length_m), visit)
     return route
@@ -363,11 +483,20 @@ def _collect(obj: dict, props: dict, segments: list, points: list, name: str,
         for part in parts:
             segments.append((_coords(part, f"route '{name}' MultiLineString"), dict(props),
                              None))
-    elif typ == "Point":
-        if "stop" in props:
+    elif typ in ("Point", "MultiPoint"):
+        if "stop" not in props:
+            _stop_like(props, name)
+        elif typ == "Point":
             c = _coords([obj.get("coordinates")], f"route '{name}' Point")[0]
             points.append((c, dict(props)))
-    elif typ in ("Polygon", "MultiPolygon", "MultiPoint", "GeometryCollection"):
+        else:  # a stop at each position, with the feature's properties
+            for c in _coords(obj.get("coordinates"), f"route '{name}' MultiPoint"):
+                points.append((c, dict(props)))
+    elif typ in ("Polygon", "MultiPolygon", "GeometryCollection"):
+        if "stop" in props and typ != "GeometryCollection":
+            raise RouteError(f"route '{name}': a {typ} with a stop property ({shown(props['stop'])}) "
+                             "is not read; give the stop as a Point on the road (a terminal: "
+                             "at its gate)")
         if typ == "GeometryCollection":
             geoms = obj.get("geometries")
             if geoms is None:

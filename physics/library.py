@@ -65,7 +65,9 @@ def resolve_truck(spec: str | Path) -> tuple[str, Any]:
             raise ParameterError(f"truck file not found: {p}")
         if not p.is_file():
             raise ParameterError(f"truck file {p} is not a regular file")
-        return p.stem, p
+        # a file is named by its stem, unless that is a library truck's name: ./electric.toml
+        # with values of its own is not the library's electric, and no output may say so
+        return (str(spec) if p.stem in truck_names() else p.stem), p
     names = truck_names()
     if spec not in names:
         raise UnknownTruck(f"unknown truck '{spec}'{did_you_mean(str(spec), names)}; library "

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from ._jit import jit, jit_inline
 from .driver import integrate
 from .interp import grid_index, lerp
+from .sourced import physical
 
 # Route, braking envelope and weather on the route grid: 1-D float arrays holding the rows of
 # every distinct route / envelope / weather of a batch end to end (a scenario has offsets).
@@ -294,9 +295,9 @@ def record(hist, b, k, st):
 class MotionConstants:
     """motion.toml [motion]: the simulator's judgement rules for stops, stuck trucks, misses."""
 
-    stop_snap_m: float
-    stuck_time_s: float
-    stuck_target_mps: float
-    miss_speed_mps: float
-    full_pedal: float
-    full_brake_factor: float
+    stop_snap_m: float = physical(0.1, 100.0)
+    stuck_time_s: float = physical(1.0, 3600.0)
+    stuck_target_mps: float = physical(0.01, 10.0)
+    miss_speed_mps: float = physical(0.01, 10.0)
+    full_pedal: float = physical(0.5, 1.0)
+    full_brake_factor: float = physical(1.0, 10.0)

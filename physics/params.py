@@ -29,7 +29,7 @@ from .driver import Driver
 from .electric import Gearbox, Motor
 from .electric_aux import ElectricAux
 from .engine import Engine
-from .errors import ParameterError, did_you_mean
+from .errors import ParameterError, did_you_mean, shown
 from .library import body_names, read_body, read_truck
 from .motion import MotionConstants
 from .road import Aero, Configuration, Limits
@@ -132,7 +132,7 @@ class About:
     cab: str  # day_cab | sleeper
     axles: str  # 6x4 | 4x2 | 6x2
     layout: str  # electric: e-axle | central; diesel: conventional
-    model_year: int | None = optional()
+    model_year: int | None = physical(1990, 2035, default=None)
 
     def _validate(self, where: str) -> None:
         for key, options in (("cab", ("day_cab", "sleeper")), ("axles", ("6x4", "4x2", "6x2")),
@@ -141,9 +141,6 @@ class About:
             if v not in options:
                 raise ParameterError(f"{where}.{key} = {v!r}{did_you_mean(v, options)}; valid: "
                                      f"{', '.join(options)}")
-        if self.model_year is not None and not 1990 <= self.model_year <= 2035:
-            raise ParameterError(f"{where}.model_year = {self.model_year} is outside the range "
-                                 "1990..2035")
 
 
 @dataclass(frozen=True)
@@ -168,23 +165,23 @@ class Published:
     """Truck file [published]: the maker's (or a test's) figures the simulation is compared
     with (``dray trucks show``, the validation page, the per-truck tests); each optional."""
 
-    range_km: float | None = optional()
-    range_gcw_kg: float | None = optional()
-    top_speed_kph: float | None = optional()
-    gradeability_pct: float | None = optional()
-    gradeability_speed_kph: float | None = optional()
-    startability_pct: float | None = optional()
-    peak_power_kw_total: float | None = optional()
-    continuous_power_kw_total: float | None = optional()
-    peak_torque_nm_total: float | None = optional()
-    rated_power_kw: float | None = optional()
-    peak_torque_nm: float | None = optional()
-    charge_power_kw: float | None = optional()
-    gcwr_kg: float | None = optional()
-    curb_mass_kg: float | None = optional()
-    battery_kwh: float | None = optional()
-    usable_battery_kwh: float | None = optional()
-    fuel_economy_l_per_100km: float | None = optional()
+    range_km: float | None = physical(1, 5000, default=None)
+    range_gcw_kg: float | None = physical(5000, 100000, default=None)
+    top_speed_kph: float | None = physical(20, 250, default=None)
+    gradeability_pct: float | None = physical(0.1, 100, default=None)
+    gradeability_speed_kph: float | None = physical(0, 200, default=None)
+    startability_pct: float | None = physical(0.1, 100, default=None)
+    peak_power_kw_total: float | None = physical(20, 5000, default=None)
+    continuous_power_kw_total: float | None = physical(10, 5000, default=None)
+    peak_torque_nm_total: float | None = physical(50, 100000, default=None)
+    rated_power_kw: float | None = physical(50, 2000, default=None)
+    peak_torque_nm: float | None = physical(50, 100000, default=None)
+    charge_power_kw: float | None = physical(1, 5000, default=None)
+    gcwr_kg: float | None = physical(5000, 100000, default=None)
+    curb_mass_kg: float | None = physical(2000, 30000, default=None)
+    battery_kwh: float | None = physical(10, 5000, default=None)
+    usable_battery_kwh: float | None = physical(10, 5000, default=None)
+    fuel_economy_l_per_100km: float | None = physical(5, 200, default=None)
 
 
 @dataclass(frozen=True)
@@ -300,11 +297,20 @@ def load_truck(name: str | Path = "electric", path: str | Path | None = None
 
     The file's ``base`` chain is merged (:mod:`dray.physics.library`), every section read
     strictly (unknown keys with a hint, sources, types, physical ranges) and the truck checked
-    as a whole (:func:`check_truck`).  Errors name the file.
+    as a whole (:func:`check_truck`; a truck file that is not a library truck also drives a
+    reference cycle, :func:`dray.physics.performance.drive_check`).  Errors name the file.
     """
-    m = read_truck(path if path is not None else name)
+    from .library import is_path
+
+    spec = path if path is not None else name
+    m = read_truck(spec)
     try:
-        return _build(m)
+        truck = _build(m)
+        if isinstance(spec, Path) or is_path(str(spec)):  # a user's file: driven once
+            from .performance import drive_check
+
+            drive_check(truck)
+        return truck
     except ParameterError as exc:
         raise ParameterError(f"truck {m.name} ({m.path}): {exc}{_blame(m, str(exc))}") from None
 
@@ -330,9 +336,9 @@ def _build(m) -> DieselTruck | ElectricTruck:
                              "base = \"NAME\" to inherit it")
     leaf = veh["powertrain"]
     kind = leaf.get("value") if isinstance(leaf, dict) else leaf
-    if kind not in SECTIONS:
+    if not isinstance(kind, str) or kind not in SECTIONS:
         raise ParameterError(f"vehicle.powertrain must be {{ value = \"electric\" or "
-                             f"\"diesel\", source = \"...\" }}, got {leaf!r}")
+                             f"\"diesel\", source = \"...\" }}, got {shown(leaf, 60)}")
     other = "diesel" if kind == "electric" else "electric"
     foreign = [s for s in d if s in SECTIONS[other] and s not in SECTIONS[kind]]
     if foreign:
@@ -439,6 +445,16 @@ def check_truck(truck: DieselTruck | ElectricTruck, road: RoadLoad | None = None
             raise ParameterError(
                 f"engine.rated_power_kw = {e.rated_power_kw:g} kW but the full-load curve's "
                 f"maximum of torque x speed is {p_max:.1f} kW (they must agree within 5 %)")
+        tr, governor = truck.transmission, float(e.full_load_speed_rpm[-1])
+        up = max(tr.upshift_speed_light_rpm, float(np.max(tr.upshift_speed_full_rpm)))
+        if up >= governor:
+            raise ParameterError(f"transmission: an upshift speed of {up:g} rpm is not below the "
+                                 f"engine's governor ({governor:g} rpm, the full-load curve's "
+                                 "last speed)")
+        down = min(tr.downshift_speed_light_rpm, tr.downshift_speed_full_rpm)
+        if down <= e.idle_speed_rpm:
+            raise ParameterError(f"transmission: a downshift speed of {down:g} rpm is not above "
+                                 f"the engine's idle_speed_rpm ({e.idle_speed_rpm:g} rpm)")
         if truck.curb_mass_kg() + lightest >= limit:
             raise ParameterError(f"the tractor ({truck.curb_mass_kg():,.0f} kg) with the "
                                  f"lightest body leaves no payload under {limit:,.0f} kg")

@@ -146,11 +146,11 @@ def step(p, st, ms, v):
 class Limits:
     """road_load.toml [limits]: legal mass and constants of the road-tyre contact."""
 
-    gross_mass_legal_kg: float
-    zero_emission_allowance_kg: float
-    gravity_mps2: float
-    tyre_road_friction: float
-    drive_axle_load_share: float
+    gross_mass_legal_kg: float = physical(10000.0, 100000.0)
+    zero_emission_allowance_kg: float = physical(0.0, 5000.0)
+    gravity_mps2: float = physical(9.7, 9.9)
+    tyre_road_friction: float = physical(0.1, 1.2)
+    drive_axle_load_share: float = physical(0.1, 1.0)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ objects; each returns the data with its metadata and warnings.  GeoJSON routes:
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -292,33 +293,41 @@ def flat_route(length_m: float, speed_limit_mps: float, *, grade: float = 0.0,
 
 
 # --------------------------------------------------------------------------- drive cycles
+CYCLE_COLUMNS = (("cycSecs", "cycMps", "cycGrade"), ("time_s", "speed_mps", "grade"))
+CYCLE_DELIMITERS = {",": "comma", ";": "semicolon", "\t": "tab"}
+# a number as a CSV cell holds it: ASCII digits with an optional sign, decimal point and
+# exponent (float() also takes Arabic-Indic and other Unicode digits and '1_000'); nan and
+# inf are read, then refused by make_cycle naming the row and the valid range
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+                     r"|[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
+_DECIMAL_COMMA = re.compile(r"[+-]?[0-9]+,[0-9]+")
+
+
 def read_cycle(path: str | Path) -> DriveCycle:
     """Read a drive cycle CSV: T3CO columns ``cycSecs,cycMps,cycGrade`` or ``time_s,speed_mps,grade``.
 
     Grade is rise/run (fraction); a missing grade column means flat.  The
-    time step must be uniform.
+    time step must be uniform.  Column names are matched whatever their case; the text is
+    UTF-8, with or without a byte-order mark (Excel's "CSV UTF-8"); the delimiter is a
+    comma, a semicolon or a tab (the one that splits the header into the columns); cells
+    are numbers in ASCII with a decimal point (``12.5``, ``-3e-2``).
     """
-    import csv
-
     p = Path(path)
     if not p.exists():
         raise RouteError(f"drive cycle file not found: {p}")
     try:
-        with open(p, newline="", encoding="utf-8") as fh:
-            rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raw = p.read_bytes()
+    except OSError as exc:
         raise RouteError(f"drive cycle {p} is not a readable CSV: {exc}") from None
-    if not rows:
-        raise RouteError(f"drive cycle {p} is not a readable CSV: the file is empty")
-    header = [c.strip() for c in rows[0]]
-    cols = {c: k for k, c in enumerate(header)}
-    if "cycSecs" in cols and "cycMps" in cols:
-        t, v, g = cols["cycSecs"], cols["cycMps"], cols.get("cycGrade")
-    elif "time_s" in cols and "speed_mps" in cols:
-        t, v, g = cols["time_s"], cols["speed_mps"], cols.get("grade")
-    else:
-        raise RouteError(f"drive cycle {p}: columns {header} are neither "
-                         "cycSecs,cycMps[,cycGrade] nor time_s,speed_mps[,grade]")
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise RouteError(f"drive cycle {p} is UTF-16 text (Excel's 'Unicode Text'); save it as "
+                         "'CSV UTF-8' or plain CSV")
+    try:
+        text = raw.decode("utf-8-sig")  # a byte-order mark (Excel's CSV UTF-8) is dropped
+    except UnicodeDecodeError as exc:
+        raise RouteError(f"drive cycle {p} is not a readable CSV: not UTF-8 text (byte "
+                         f"{exc.start}); save it as 'CSV UTF-8'") from None
+    rows, header, (t, v, g) = _cycle_rows(text, p)
 
     def column(k: int) -> np.ndarray:
         # an empty or missing cell is NaN, a number too large for a float inf (both refused
@@ -326,17 +335,79 @@ def read_cycle(path: str | Path) -> DriveCycle:
         out = []
         for i, r in enumerate(rows[1:]):
             cell = r[k].strip() if k < len(r) else ""
-            try:
-                out.append(float(cell) if cell else math.nan)
-            except (ValueError, OverflowError):
-                raise RouteError(f"drive cycle {p}: {header[k]} = {shown(cell)} at row {i} is "
-                                 "not a number") from None
+            out.append(_cell(cell, header[k], i, p) if cell else math.nan)
         return np.array(out, dtype=float)
 
     ts = column(t)
     vs = column(v)
     gs = column(g) if g is not None else np.zeros(ts.size)
     return make_cycle(ts, vs, gs, name=p.stem, metadata={"source": str(p)})
+
+
+def _cycle_rows(text: str, p: Path) -> tuple[list[list[str]], list[str],
+                                             tuple[int, int, int | None]]:
+    """The non-empty rows of a cycle's text, its header and the (time, speed, grade) column
+    indices, with the delimiter that splits the header into known columns."""
+    import csv
+    import io
+
+    first = next((ln for ln in text.splitlines() if ln.strip()), None)
+    if first is None:
+        raise RouteError(f"drive cycle {p} is not a readable CSV: the file is empty")
+    delim, found = ",", None
+    for d in CYCLE_DELIMITERS:
+        try:
+            cells = next(csv.reader([first], delimiter=d))
+        except csv.Error:
+            continue
+        if _cycle_columns([c.strip() for c in cells], p) is not None:
+            delim, found = d, cells
+            break
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text, newline=""), delimiter=delim)
+                if any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise RouteError(f"drive cycle {p} is not a readable CSV: {exc}") from None
+    header = [c.strip() for c in rows[0]]
+    idx = _cycle_columns(header, p) if found is not None else None
+    if idx is None:
+        seen = [CYCLE_DELIMITERS[d] for d in (";", "\t") if d in first]
+        hint = (f" (its first line holds a {' and a '.join(seen)}, but splitting at it gives no "
+                "known columns either)" if seen else "")
+        raise RouteError(f"drive cycle {p}: columns {shown(header, 80)} are neither "
+                         f"cycSecs,cycMps[,cycGrade] nor time_s,speed_mps[,grade]{hint}")
+    return rows, header, idx
+
+
+def _cycle_columns(header: list[str], p: Path) -> tuple[int, int, int | None] | None:
+    """(time, speed, grade or None) column indices of a header (names in any case), None if
+    it has neither column set; a :class:`RouteError` if it names a column twice."""
+    folded = [c.casefold() for c in header]
+    for names in CYCLE_COLUMNS:
+        want = [n.casefold() for n in names]
+        if want[0] in folded and want[1] in folded:
+            for n in want:
+                if folded.count(n) > 1:
+                    raise RouteError(f"drive cycle {p}: column {shown(header[folded.index(n)])} "
+                                     f"appears {folded.count(n)} times; give each column once")
+            return (folded.index(want[0]), folded.index(want[1]),
+                    folded.index(want[2]) if want[2] in folded else None)
+    return None
+
+
+def _cell(cell: str, column: str, row: int, p: Path) -> float:
+    """The number in a cycle's cell (ASCII, see :data:`_NUMBER`); a :class:`RouteError`
+    naming the cell's column and row otherwise."""
+    if _NUMBER.fullmatch(cell):
+        try:
+            return float(cell)  # 1e999 and 5,000 digits are inf: refused by make_cycle
+        except (ValueError, OverflowError):  # pragma: no cover - the pattern is float's
+            pass
+    hint = (f": a decimal comma? write {cell.replace(',', '.')!r} (a point is the decimal mark)"
+            if _DECIMAL_COMMA.fullmatch(cell) else "")
+    raise RouteError(f"drive cycle {p}: {column} = {shown(cell)} at row {row} is not a number "
+                     f"(ASCII digits with an optional sign, decimal point and exponent, e.g. "
+                     f"12.5 or 1e-3){hint}")
 
 
 def make_cycle(time_s, speed_mps, grade=None, *, name: str = "cycle",

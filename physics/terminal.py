@@ -21,6 +21,9 @@ queue time ``Q`` and terminal time ``T`` (distances from the section's start):
   the gates, the stops and the driving time (distance over 60 % of the limit: starts and
   stops), at least zero;
 * out-gate: a stop of ``out_gate_s`` at the section's end.
+
+A route's visits are bounded by :func:`check_visits` (no two closer than
+:data:`VISIT_MIN_SPACING_M`, no more than :data:`MAX_VISITS_H` of visits in one trip).
 """
 
 from __future__ import annotations
@@ -38,6 +41,15 @@ from .sourced import DATA, known_sections, physical, read_toml, section
 MPH = 0.44704
 VISIT_RANGE_MIN = (0.0, 600.0)  # queue or terminal time of one visit
 DRIVE_SPEED_SHARE = 0.6  # mean speed inside the terminal as a share of its limit (stop-and-go)
+# Two visits of one route closer than this along the road are one terminal visited twice: a
+# terminal's gate complex (10-30 truck lanes side by side with their booths and the approach
+# lanes) is about 100 m wide, so the gates of two terminals stand farther apart than this; a
+# second turn through the same gate is a second trip (simulate the trips one by one).
+VISIT_MIN_SPACING_M = 100.0
+# The visits of one trip must fit one driver's working day: 14 h on duty (49 CFR 395.3(a)(2):
+# no driving after the 14th hour on duty); queueing and terminal time are on-duty time.  The
+# route itself is bounded by the 11 h of driving (route.MAX_ROUTE_M).
+MAX_VISITS_H = 14.0
 
 
 @dataclass(frozen=True)
@@ -139,6 +151,33 @@ def minimum_terminal_min(p: TerminalParams) -> float:
     vt = p.terminal_speed_limit_mph * MPH
     drive_s = dist / (DRIVE_SPEED_SHARE * vt) if dist > 0 else 0.0
     return (sum(d for s, d in stops if s > (0.0 + p.truck_length_m) - 1e-9) + drive_s) / 60.0
+
+
+def check_visits(at_m, visits, name: str = "route", params: TerminalParams | None = None) -> None:
+    """Refuse terminal visits no real trip makes: two closer than :data:`VISIT_MIN_SPACING_M`
+    along the road (``at_m``: their positions [m], in any order), or more than
+    :data:`MAX_VISITS_H` of queue and terminal time in all (each visit at least the
+    layout's :func:`minimum_terminal_min`).  A :class:`RouteError` naming the visits and
+    the bound."""
+    at = np.asarray(at_m, float)
+    if at.size != len(visits):
+        raise ValueError("one position per visit")
+    order = np.argsort(at, kind="stable")
+    gaps = np.diff(at[order])
+    if gaps.size and float(gaps.min()) < VISIT_MIN_SPACING_M:
+        k = int(np.argmin(gaps))
+        raise RouteError(f"route '{name}': {at.size} terminal visits, two of them "
+                         f"{gaps[k]:.0f} m apart along the road (at {at[order][k]:,.0f} and "
+                         f"{at[order][k + 1]:,.0f} m); visits must be at least "
+                         f"{VISIT_MIN_SPACING_M:g} m apart (closer, they are one terminal's gate "
+                         "visited twice: simulate each trip on its own)")
+    floor = minimum_terminal_min(params or load_params())
+    total_h = sum(v.queue_min + max(v.terminal_min, floor) for v in visits) / 60.0
+    if total_h > MAX_VISITS_H:
+        raise RouteError(f"route '{name}': {at.size} terminal visits take {total_h:,.1f} h of "
+                         f"queue and terminal time; one trip's visits must fit a driver's "
+                         f"{MAX_VISITS_H:g} h on duty (49 CFR 395.3), each visit at least "
+                         f"{floor:.1f} min inside")
 
 
 def sections(route) -> list[tuple[float, float]]:

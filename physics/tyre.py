@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 from ._jit import jit
+from .sourced import physical
 
 
 @jit
@@ -106,33 +107,41 @@ def warm(p, st, v_mid, amb_k, dt):
 class Tyre:
     """road_load.toml [tyre]: the transient rolling-resistance fit and rotating mass."""
 
-    crr_0: float
-    crr_h: float
-    lambda_degc: float
-    shift_0_degc: float
-    shift_h_degc: float
-    alpha_shift_mps: float
-    tau_0_s: float
-    tau_h_s: float
-    delta_tau_mps: float
-    k_degc_per_mps: float
-    n_degc: float
-    gamma_mps: float
-    t_aref_degc: float
-    rotating_mass_fraction: float
+    crr_0: float = physical(0.001, 0.03)
+    crr_h: float = physical(0.001, 0.03)
+    lambda_degc: float = physical(1.0, 200.0)
+    shift_0_degc: float = physical(-50.0, 50.0)
+    shift_h_degc: float = physical(-50.0, 50.0)
+    alpha_shift_mps: float = physical(0.1, 100.0)
+    tau_0_s: float = physical(1.0, 100000.0)
+    tau_h_s: float = physical(1.0, 100000.0)
+    delta_tau_mps: float = physical(0.1, 100.0)
+    k_degc_per_mps: float = physical(0.0, 5.0)
+    n_degc: float = physical(-50.0, 150.0)
+    gamma_mps: float = physical(0.1, 100.0)
+    t_aref_degc: float = physical(-40.0, 60.0)
+    rotating_mass_fraction: float = physical(0.0, 0.2)
 
 
 @dataclass(frozen=True)
 class TyreLabel:
     """road_load.toml [tyre_label]: the EU tyre label's rolling-resistance classes (C3)."""
 
-    speed_kph: float
-    ambient_degc: float
-    crr_a: float
-    crr_b: float
-    crr_c: float
-    crr_d: float
-    crr_e: float
+    speed_kph: float = physical(10.0, 130.0)
+    ambient_degc: float = physical(-40.0, 60.0)
+    crr_a: float = physical(0.001, 0.03)
+    crr_b: float = physical(0.001, 0.03)
+    crr_c: float = physical(0.001, 0.03)
+    crr_d: float = physical(0.001, 0.03)
+    crr_e: float = physical(0.001, 0.03)
+
+    def _validate(self, where: str) -> None:
+        from .errors import ParameterError
+
+        values = [getattr(self, f"crr_{c.lower()}") for c in CLASSES]
+        if not all(a < b for a, b in zip(values, values[1:], strict=False)):
+            raise ParameterError(f"{where}: crr_a..crr_e must increase from class A to E, got "
+                                 f"{', '.join(f'{v:g}' for v in values)}")
 
     def crr(self, label_class: str) -> float:
         from .errors import check_choice

@@ -27,9 +27,14 @@ class Vocabulary(StrEnum):
 
     @classmethod
     def check(cls, value: object, error: type[DrayError] = ScenarioError) -> Self:
-        """The member named ``value``; else ``error``, naming the value and the valid names."""
+        """The member named ``value`` (in any case: ``Diesel`` is ``diesel``); else ``error``,
+        naming the value and the valid names."""
         if isinstance(value, cls):
             return value
+        if isinstance(value, str) and value not in cls._value2member_map_:
+            folded = [m for m in cls if m.value.casefold() == value.strip().casefold()]
+            if len(folded) == 1:
+                return folded[0]
         check_choice(cls.label, value, cls, error)  # type: ignore[arg-type]
         return cls(value)
 

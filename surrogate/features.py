@@ -283,3 +283,260 @@ def vehicle_stats(vehicle) -> dict:
 def trip_features(route, weather, vehicle, as_frame: bool = True):
     """The feature row of one trip (same code path as training)."""
     return from_stats(trip_stats(route, weather, vehicle), vehicle.powertrain, as_frame)
+
+
+# --------------------------------------------------------------------------- truck values
+# What the features carry of a truck (truck_summary / vehicle_summary above): every other value
+# of a truck file is *unseen*, answered as the training's trucks have it.  A field that is in
+# none of these tables (a new one included) is unseen: the safe side.
+CARRIED = {
+    "vehicle.powertrain": "the model (one per powertrain)",
+    "vehicle.tractor_mass_without_pack_kg": "empty_mass_kg",
+    "vehicle.tractor_curb_mass_kg": "empty_mass_kg",
+    "vehicle.wheel_radius_m": "rpm_at_90kph",
+    "vehicle.governed_speed_mps": "governed_speed_kph",
+    "aero.frontal_area_m2": "drag_area_m2",
+    "aero.cd_factor": "drag_area_m2",
+    "tyres.label_class": "tyre_crr_kg_per_t",
+    "motor.count": "power_kw",
+    "motor.peak_power_kw": "power_kw",
+    "gearbox.final_drive_ratio": "rpm_at_90kph",
+    "gearbox.wheel_end_ratio": "rpm_at_90kph",
+    "transmission.final_drive_ratio": "rpm_at_90kph",
+    "battery.series": "pack_voltage_v, battery_kwh and empty_mass_kg",
+    "battery.default_size_kwh": "battery_kwh and empty_mass_kg",
+    "battery.default_soc0": "soc0",
+    "battery.cell_to_pack_mass_ratio": "empty_mass_kg",
+    "engine.rated_power_kw": "power_kw",
+    "engine.displacement_l": "engine_displacement_l",
+}
+# values that change no trip (the sizes a file is checked at)
+NO_TRIP_EFFECT = {"battery.reference_sizes_kwh": "the pack sizes the file is checked at"}
+# gear sets: rpm_at_90kph carries the top gear; the other gears *relative to it* are unseen
+GEAR_SETS = ("gearbox.ratios", "transmission.ratios")
+# the machine's power, whose ratio to the reference's scales the power group of
+# dray.physics.variants (as the training's scaled trucks have it)
+POWER_KEY = {"electric": "motor.peak_power_kw", "diesel": "engine.rated_power_kw"}
+SCALED_TOLERANCE = 1e-3  # relative: a value scaled by hand and rounded to 4 digits still is
+
+
+@dataclass(frozen=True)
+class Unseen:
+    """A truck value the features do not carry that differs from the reference truck's."""
+
+    key: str  # section.key
+    value: object
+    reference: object  # the reference library truck's value
+    scaled: object = None  # the reference's value scaled with the power (power group), if any
+    note: str = ""
+
+
+def truck_values(truck) -> dict[str, object]:
+    """``section.key`` -> value of a loaded truck's physical values (the records the simulator
+    reads; the same keys as :func:`dray.physics.params.physical_values` of its merged file,
+    optional ones included), arrays as lists."""
+    from dataclasses import fields
+
+    from dray.physics.params import SECTIONS
+
+    out: dict[str, object] = {}
+    for sec in SECTIONS[truck.powertrain]:
+        if sec in ("about", "published"):
+            continue
+        rec = getattr(truck, sec)
+        for f in fields(rec):
+            v = getattr(rec, f.name)
+            out[f"{sec}.{f.name}"] = (np.asarray(v, dtype=float).tolist()
+                                      if isinstance(v, np.ndarray | list | tuple) else v)
+    return out
+
+
+def _same(a, b, rel: float = 1e-9) -> bool:
+    if type(a) is type(b) and isinstance(a, float | int | str | list) and a == b:
+        return True  # most values: exactly the reference's
+    if a is None or b is None or isinstance(a, str | bool) or isinstance(b, str | bool):
+        return a == b
+    try:
+        x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    except (TypeError, ValueError):
+        return a == b
+    return x.shape == y.shape and bool(np.all(np.isclose(x, y, rtol=rel, atol=0.0)))
+
+
+def _power_group(kind: str) -> dict[str, float]:
+    """``section.key`` -> exponent of the values a power change scales (dray.physics.variants)."""
+    from dray.physics.variants import _SCALED
+
+    return {f"{s}.{k}": float(e) for s, k, e in _SCALED["power"][kind]}
+
+
+def _unseen_against(vals: dict, ref: dict, kind: str) -> list[Unseen]:
+    group = _power_group(kind)
+    pk = POWER_KEY[kind]
+    try:
+        s = float(vals[pk]) / float(ref[pk])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        s = 1.0
+    out = []
+    for key in sorted(set(vals) | set(ref)):
+        v, r = vals.get(key), ref.get(key)
+        if _same(v, r) or key in CARRIED or key in NO_TRIP_EFFECT:
+            continue
+        if key in GEAR_SETS:
+            try:
+                a, b = np.asarray(v, dtype=float), np.asarray(r, dtype=float)
+                if _same(a / a.min(), b / b.min(), SCALED_TOLERANCE):
+                    continue  # the same steps: the top gear is rpm_at_90kph's
+            except (TypeError, ValueError):
+                pass
+            out.append(Unseen(key, v, r, note="the features carry the top gear, not the steps "
+                                               "between gears"))
+            continue
+        if key in group and s != 1.0:
+            want = (np.asarray(r, dtype=float) * s ** group[key]).tolist()
+            if _same(v, want, SCALED_TOLERANCE):
+                continue  # scaled with the power, as the training's scaled trucks
+            out.append(Unseen(key, v, r, want))
+            continue
+        out.append(Unseen(key, v, r))
+    return out
+
+
+@lru_cache(maxsize=64)
+def _library_truck_values(name: str) -> tuple[str, dict]:
+    """(powertrain, values) of library truck ``name``."""
+    from dray.physics.simulate import _truck
+
+    t = _truck(name)
+    return t.powertrain, truck_values(t)
+
+
+def _library_values(kind: str) -> dict[str, tuple[str, dict]]:
+    """name -> (powertrain, values) of every library truck of powertrain ``kind`` (the trucks
+    the models learn from; loaded once per process, for truck files only)."""
+    from dray.physics.library import truck_names
+
+    every = {n: _library_truck_values(n) for n in truck_names()}
+    return {n: v for n, v in every.items() if v[0] == kind}
+
+
+_UNSEEN: dict[str, tuple[str, tuple[Unseen, ...]]] = {}
+
+
+def unseen_truck_values(truck) -> tuple[str, list[Unseen]]:
+    """(reference library truck, the truck's values the surrogate does not see that differ from
+    the reference's).
+
+    The surrogate sees a truck only through its features (:data:`CARRIED`: masses, power, pack,
+    governor, top-gear ratio, drag, tyres); its answer for every other value (losses, maps,
+    auxiliaries, BTMS, shift strategy, the gear steps, the cell ...) is that of the trucks it was
+    trained on.  The reference is the library truck of the same powertrain that differs from
+    ``truck`` in the fewest unseen values (ties: a truck of its base chain, then the powertrain's
+    own truck): a library truck is its own reference (nothing unseen), a file changing only
+    carried values has nothing unseen either.  Values a power change scales (motor torques,
+    ratings and losses; the engine's torque curve) are carried by ``power_kw`` when they are the
+    reference's scaled with the power, as the training's scaled trucks have them."""
+    import json
+
+    vals = truck_values(truck)
+    kind = truck.powertrain
+    if _is_library_truck(truck) and _library_truck_values(truck.name)[1] == vals:
+        return truck.name, []  # as the library has it: its own reference, nothing unseen
+    key = json.dumps(vals, sort_keys=True, default=str)
+    hit = _UNSEEN.get(key)
+    if hit is None:
+        chain = _base_chain(truck)
+        best = None
+        for name, (k, ref) in _library_values(kind).items():
+            if k != kind:
+                continue
+            diff = _unseen_against(vals, ref, kind)
+            rank = (len(diff), name not in chain, name != kind, name)
+            if best is None or rank < best[0]:
+                best = (rank, name, tuple(diff))
+        hit = (best[1], best[2]) if best is not None else (kind, ())
+        if len(_UNSEEN) > 256:
+            _UNSEEN.clear()
+        _UNSEEN[key] = hit
+    return hit[0], list(hit[1])
+
+
+def _is_library_truck(truck) -> bool:
+    from pathlib import Path
+
+    from dray.physics.library import TRUCKS, truck_names
+
+    src = getattr(truck, "source", None)
+    if src is None or truck.name not in truck_names():
+        return False
+    try:
+        return Path(str(src)).resolve() == Path(str(TRUCKS / f"{truck.name}.toml")).resolve()
+    except OSError:
+        return False
+
+
+def _base_chain(truck) -> set[str]:
+    """The library trucks among a truck file's bases (empty when it has none or is unreadable)."""
+    from pathlib import Path
+
+    from dray.physics.errors import DrayError
+    from dray.physics.library import TRUCKS, read_truck
+
+    src = getattr(truck, "source", None)
+    if src is None:
+        return set()
+    try:
+        chain = read_truck(Path(str(src))).chain
+    except (DrayError, OSError):
+        return set()
+    lib = str(Path(str(TRUCKS)).resolve())
+    return {Path(c).stem for c in chain if str(Path(c).resolve().parent) == lib}
+
+
+def _shown_value(v) -> str:
+    from dray.physics.errors import shown
+
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list) and all(isinstance(x, float) for x in v):
+        return shown([float(f"{x:.4g}") for x in v])
+    return shown(v)
+
+
+MAX_SHOWN = 6  # unseen values named in one message (then "and N more")
+
+
+def _part(u: Unseen, reference: str) -> str:
+    """``key = value (reference: value)``; of an array of the reference's length, the entries
+    that differ (``key[3] = 0.8 (diesel: 1)``), a few at most."""
+    v, r = u.value, u.reference
+    if (isinstance(v, list) and isinstance(r, list) and len(v) == len(r) and u.scaled is None
+            and all(isinstance(x, float) for x in [*v, *r])):
+        idx = [i for i, (a, b) in enumerate(zip(v, r, strict=True)) if not _same(a, b)]
+        note = f"; {u.note}" if u.note else ""
+        if 0 < len(idx) <= 3:
+            return ", ".join(f"{u.key}[{i}] = {v[i]:.6g} ({reference}: {r[i]:.6g}"
+                             f"{note if i == idx[-1] else ''})" for i in idx)
+        return (f"{u.key} = {_shown_value(v)} ({reference}: {_shown_value(r)}; {len(idx)} of "
+                f"{len(v)} entries differ{note})")
+    ref = f"{reference}: {_shown_value(r)}"
+    if u.scaled is not None:
+        ref += f"; scaled with the power: {_shown_value(u.scaled)}"
+    if u.note:
+        ref += f"; {u.note}"
+    return f"{u.key} = {_shown_value(v)} ({ref})"
+
+
+def unseen_message(label: str, reference: str, unseen: list[Unseen]) -> str:
+    """One line naming the unseen values of truck ``label`` (empty when there are none)."""
+    if not unseen:
+        return ""
+    parts = []
+    for u in unseen[:MAX_SHOWN]:
+        parts.append(_part(u, reference))
+    more = len(unseen) - MAX_SHOWN
+    listed = ", ".join(parts) + (f" and {more} more" if more > 0 else "")
+    return (f"truck file {label} sets {listed}, which the surrogate does not see (its features "
+            f"carry masses, power, pack, governor, top-gear ratio, drag and tyres): its answer "
+            f"is the library truck {reference}'s for those; the full simulator answers for "
+            "this truck (dray simulate, predict --compare-physics, fleet --physics)")

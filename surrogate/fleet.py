@@ -250,12 +250,34 @@ def _simulated(spec: FleetSpec, trips: pd.DataFrame, progress=None) -> tuple[np.
 
 
 def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str | None = None,
-              physics: bool = False, progress=None):
+              physics: bool = False, progress=None, strict: bool = False):
     """Itineraries -> energy per trip (the surrogate, or with ``physics`` the full simulator
-    for every trip) -> monthly tables.  Returns a dict of frames."""
+    for every trip) -> monthly tables.  Returns a dict of frames.
+
+    The surrogate's truck is checked as every surrogate answer's
+    (:func:`dray.surrogate.predict.model_truck`): a truck file setting values the surrogate
+    does not see is answered with a :class:`DrayWarning` naming them (kept in the result's
+    ``warnings`` and the summary); ``strict`` refuses it, and trips outside the model's
+    training ranges (:class:`OutOfRangeError`)."""
+    import warnings
+
+    from dray.physics.errors import DrayWarning, recorded_warnings
+
     from .export import load_model
 
+    if physics and strict:
+        raise DrayUsageError("--strict refuses what the surrogate does not see; with --physics "
+                             "every trip is simulated")
     spec.validate()
+    notes: list[str] = []
+    if not physics:
+        from .predict import model_truck
+
+        with recorded_warnings() as caught:
+            model_truck(spec.truck, strict=strict)
+        notes = [str(w) for w in caught]
+        for msg in notes:  # shown to the caller (dray fleet, tco export --duty) as well
+            warnings.warn(msg, DrayWarning, stacklevel=2)
     trips = itineraries(spec)
     empty, top_kg = _vehicle_limits(spec)
     if physics:
@@ -270,7 +292,7 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     else:
         predictor = load_model(model, spec.powertrain, model_name)
         X = trip_features(spec, trips, empty, top_kg)
-        res = predictor.predict(X)
+        res = predictor.predict(X, strict=strict)
         unit = predictor.card["trip_unit"]
         trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
         trips["energy"] = res["energy"].to_numpy()
@@ -308,7 +330,7 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
         fleet[name] = m["energy"].quantile(q).to_numpy()
     fleet["truck_cost_p50"] = m["cost"].quantile(0.5).to_numpy()
     return {"spec": spec, "predictor": predictor, "unit": unit, "usable_kwh": usable,
-            "trips": trips, "by_truck": by_truck, "fleet": fleet}
+            "trips": trips, "by_truck": by_truck, "fleet": fleet, "warnings": notes}
 
 
 def check_against_physics(result: dict, n: int, seed: int = 1) -> pd.DataFrame:
@@ -424,7 +446,8 @@ def summarize(result: dict, check: pd.DataFrame | None = None) -> dict:
          "trips_not_covered_on_one_charge": int((~trips["covered_on_one_charge"]).sum()),
          "days_needing_a_charge": int(fleet["days_needing_charge"].sum()),
          "usable_kwh_per_charge": None if math.isnan(result["usable_kwh"])
-         else float(result["usable_kwh"])}
+         else float(result["usable_kwh"]),
+         "warnings": list(result.get("warnings", []))}
     if check is not None:
         d["physics_check"] = {"n": len(check),
                               "mape_pct": float(check["difference_pct"].abs().mean()),
@@ -442,6 +465,7 @@ def summary_markdown(result: dict, s: dict) -> str:
              f"{spec.annual_miles:,.0f} mi/yr each", "",
              f"{how}; {s['trips']:,} trips, {s['km']:,.0f} km; {s['energy']:,.0f} {u} "
              f"({s['per_100km']:.1f} {u}/100 km); cost {s['cost']:,.0f}.", ""]
+    lines += [f"Warning: {w}" for w in s.get("warnings", [])] + ([""] if s.get("warnings") else [])
     if spec.powertrain == "electric":
         lines += [f"Usable energy per charge {s['usable_kwh_per_charge']:.0f} kWh: "
                   f"{s['trips_not_covered_on_one_charge']} trips not covered on one charge, "

@@ -264,7 +264,11 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
                  model_name: str | None = None, grid: dict | None = None,
                  port: str = "savannah", direction: str = "outbound", config: str = "container",
                  defaults: dict | None = None, strict: bool = False) -> LookupTable:
-    """Predict every grid point (and every cell centre, to measure the interpolation error)."""
+    """Predict every grid point (and every cell centre, to measure the interpolation error).
+
+    ``strict`` refuses (:class:`OutOfRangeError`) a grid point outside the model's training
+    ranges and, before predicting, a truck file setting values the surrogate does not see
+    (:func:`dray.surrogate.predict.model_truck`)."""
     from dray.datasets.vocabulary import Direction, Port
     from dray.physics.library import truck_names
 
@@ -272,7 +276,9 @@ def build_lookup(model: str | Path | None = None, truck: str = "electric",
 
     Direction.check(direction)
     Port.check(port)
-    family, the_truck = model_truck(truck)  # any truck: its powertrain's model answers
+    # any truck: its powertrain's model answers; a truck file's values the features do not
+    # carry are warned about (refused with strict), as by every surrogate answer
+    family, the_truck = model_truck(truck, strict=strict)
     predictor = load_model(model, family, model_name)
     truck = predictor.card["truck"]
     spec = parse_grid(None) if grid is None else grid
@@ -381,6 +387,8 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
     from openpyxl.styles import Font, PatternFill
     from openpyxl.workbook.defined_name import DefinedName
 
+    from .predict import interval_level  # a card's 0.8999999999999999 shown as 0.9
+
     card = table.predictor.card
     unit = table.unit
     axes = table.axes
@@ -439,7 +447,7 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
     info = [("model", card["name"]), ("truck", card["truck"]), ("family", card["family"]),
             ("onnx_sha256", card["onnx_sha256"]), ("dray version", card["version"]),
             ("target", f"{card['target']} [{card['target_unit']}]"),
-            ("interval level", iv["level"]), ("interval_rel_low", iv["rel_low"]),
+            ("interval level", interval_level(card)), ("interval_rel_low", iv["rel_low"]),
             ("interval_rel_high", iv["rel_high"])]
     for key in ("holdout", "route_split"):
         if key in m:
@@ -469,8 +477,8 @@ def write_xlsx(table: LookupTable, out: Path) -> None:
     hdr = 4
     labels = [f"{k} [{AXES[k][0]}]" for k in names] + [
         f"energy [{unit}]", f"per 100 km [{unit}/100 km]",
-        f"{iv['level'] * 100:.0f} % interval low [{unit}]",
-        f"{iv['level'] * 100:.0f} % interval high [{unit}]", "status"]
+        f"{interval_level(card) * 100:.0f} % interval low [{unit}]",
+        f"{interval_level(card) * 100:.0f} % interval high [{unit}]", "status"]
     c_energy, c_per, c_lo, c_hi, c_status = range(n + 1, n + 6)
     c_idx = [n + 7 + k for k in range(n)]
     c_frac = [n + 7 + n + k for k in range(n)]

@@ -144,6 +144,8 @@ class _FastModel:
     """What the fast path needs of one model, computed once."""
 
     def __init__(self, m: Predictor, key: str, unit: str):
+        from .predict import interval_level
+
         self.m, self.truck, self.key, self.unit = m, m.card["truck"], key, unit
         self.names = m.feature_names
         self.n = len(self.names)
@@ -154,7 +156,7 @@ class _FastModel:
         self.hi = np.array([f["train_max"] + 1e-9 for f in feats])
         self.interval = m.card["interval"]
         self.envelope = m.envelope  # arrays, converted once
-        self.level = self.interval["level"]
+        self.level = interval_level(m.card)
         self.i_stops = self.names.index("stops_per_km")
         self.input = m.session.get_inputs()[0].name
         self.run = m.session.run
@@ -395,12 +397,13 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
         return m
 
     def predict_trip(t: Trip) -> dict:
-        from .predict import UNITS, _weather, model_truck
+        from .predict import UNITS, _weather, interval_level, model_truck, truck_label
 
-        family, the_truck = model_truck(t.truck, allow_files=False)
+        with recorded_warnings() as truck_caught:  # what the surrogate does not see of it
+            family, the_truck = model_truck(t.truck, allow_files=False, strict=t.strict)
         m = pick(family, t.model)
         key, unit = UNITS[family]
-        msgs: list[str] = []
+        msgs: list[str] = [str(w) for w in truck_caught]
         if (t.route is None) == (t.features is None):
             raise HTTPException(422, "give exactly one of 'route' and 'features'")
         if t.features is not None:
@@ -436,11 +439,12 @@ def create_app(model_dirs: list[Path | None] | None = None, max_body_bytes: int 
                 and res["per_100km"] > 0.0):  # exp over- or underflowed
             raise HTTPException(422, "the prediction is not a finite number (inputs far outside "
                                      f"the training ranges: {'; '.join(res['warnings'])})")
-        return {"route": name, "truck": the_truck.name, key: float(res["energy"]),
+        return {"route": name, "truck": truck_label(t.truck, the_truck),
+                key: float(res["energy"]),
                 "per_100km": float(res["per_100km"]), "unit": unit,
                 "per_100km_unit": f"{unit}/100 km", "interval_low": float(res["interval_low"]),
                 "interval_high": float(res["interval_high"]),
-                "interval_level": m.card["interval"]["level"],
+                "interval_level": interval_level(m.card),
                 "distance_km": float(X["route_distance_km"][0]), "gross_mass_kg": gross,
                 "model": m.name, "warnings": msgs + list(res["warnings"])}
 

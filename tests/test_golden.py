@@ -9,6 +9,7 @@ trucks, cold/mild/hot weather and the three drivers.
 from __future__ import annotations
 
 import json
+import os
 
 import pandas as pd
 import pytest
@@ -76,3 +77,19 @@ def test_mismatch_absorbs_round_off_of_a_column_crossing_zero():
     col = [0.022221010198, -1.5e3, 2.0e4]
     assert golden.mismatch(col, [0.022221010228, -1.5e3, 2.0e4]) is None
     assert golden.mismatch(col, [0.022221010198 + 2.0e4 * 1e-8, -1.5e3, 2.0e4]) == 0
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_BOUNDSCHECK") != "1",
+                    reason="make test-generic-cpu runs the golden cases with bounds checking")
+def test_bounds_checking_is_on_for_the_golden_cases():
+    """Under ``make test-generic-cpu`` every compiled array access is checked: the golden
+    cases above then prove the step loops never index past an array on them."""
+    import numba
+    import numpy as np
+
+    @numba.njit
+    def read(a, i):
+        return a[i]
+
+    with pytest.raises(IndexError):
+        read(np.zeros(3), 7)
