@@ -48,9 +48,10 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow and not validation"
 
-# the shipped models on the whole hold-out design, rebuilt from its spec (CI runs it)
+# the validation tier (CI runs it): the shipped models on the whole hold-out design rebuilt
+# from its spec and on the hand-made router routes, the leave-one-truck-out training
 test-validation: $(STAMP)
-	$(PY) -m pytest -q -m validation
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m validation
 
 # the golden traces with every kernel built for a generic CPU: numba's code for a plain
 # x86-64 / generic target (in a cache of its own) and OpenBLAS's most basic kernel, so that

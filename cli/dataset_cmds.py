@@ -108,7 +108,9 @@ def report_cmd(
 ) -> None:
     """Energy by port x season x distance band x direction, tables and plots."""
     from dray.datasets.report import write_report
+    from dray.files import check_writable
 
+    check_writable(out, folder=True)
     files = write_report(path, out)
     for f in files:
         typer.echo(str(f))

@@ -63,6 +63,10 @@ def fleet_cmd(
 
     if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one")
+    if out is not None:
+        from dray.files import check_writable
+
+        check_writable(out, folder=True)  # before the fleet year, not after it
     from dray.physics.errors import DrayUsageError
 
     t0 = time.perf_counter()

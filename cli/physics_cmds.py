@@ -195,6 +195,9 @@ def _check_out(path: Path | None, suffixes: tuple[str, ...], what: str) -> None:
         raise DrayUsageError(f"output folder for {what} does not exist: {folder}")
     if path.is_dir():
         raise DrayUsageError(f"{what} path '{path}' is a directory")
+    from dray.files import check_writable
+
+    check_writable(path)  # a read-only folder stops the command before the trip is driven
 
 
 def simulate_cmd(

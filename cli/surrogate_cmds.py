@@ -43,8 +43,10 @@ def train_cmd(
                                                     "[%].")] = 1.5,
 ) -> None:
     """Train GBM and MLP models for both trucks, validate, export ONNX + cards + report."""
+    from dray.files import check_writable
     from dray.surrogate.train import train
 
+    check_writable(out, folder=True)  # before minutes of building and training
     if not adaptive:
         train(data=data, spec=spec, out=out, seed=seed, holdout=holdout, log=_log)
         _log(f"wrote models, cards and report to {out}")
@@ -79,8 +81,11 @@ def validate_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per model.")] = False,
 ) -> None:
     """Accuracy on a dataset the models never saw, against the constant and link-level baselines."""
+    from dray.files import check_writable
     from dray.surrogate.validate import validate
 
+    if report is not None:
+        check_writable(report, folder=True)
     res = validate(model_dir, data, report_dir=report)
     for r in res:
         if as_json:
@@ -122,6 +127,10 @@ def crossval_cmd(
     bad = [f for f in fams if f not in ("gbm", "mlp")]
     if bad:
         raise DrayUsageError(f"--family {bad[0]!r} is not valid; valid: gbm, mlp")
+    if report is not None:
+        from dray.files import check_writable
+
+        check_writable(report, folder=True)  # before the leave-one-out trainings
     folder = data if data is not None else cached_dataset(spec, log=_log)
     crossval(folder, by, families=tuple(fams), seed=seed, report_dir=report, log=_log)
     if report is not None:
@@ -170,6 +179,13 @@ def export_cmd(
     if lookup_table is None and service_workbook is None:
         raise DrayUsageError("nothing to export: give --lookup-table OUT.xlsx|OUT.csv and/or "
                              "--service-workbook OUT.xlsx")
+    from dray.files import check_writable
+
+    if service_workbook is not None and service_workbook.suffix.lower() != ".xlsx":
+        raise DrayUsageError(f"--service-workbook {service_workbook}: the file must end in .xlsx")
+    for target in (lookup_table, service_workbook):
+        if target is not None:
+            check_writable(target)  # before the grid is predicted
     if lookup_table is not None:
         if lookup_table.suffix.lower() not in (".xlsx", ".csv"):
             raise DrayUsageError(f"--lookup-table {lookup_table}: the file must end in .xlsx or "
@@ -190,9 +206,6 @@ def export_cmd(
         write_lookup(table, lookup_table)
         _log(f"wrote {lookup_table}")
     if service_workbook is not None:
-        if service_workbook.suffix.lower() != ".xlsx":
-            raise DrayUsageError(f"--service-workbook {service_workbook}: the file must end in "
-                                 ".xlsx")
         from dray.physics.library import is_path
         from dray.surrogate.predict import model_truck
 

@@ -69,6 +69,7 @@ class PartitionTask:
     stop: int
     rows: tuple[int, ...] = ()
     simulate: bool = True
+    routes_dir: str = ""  # write the route file of each road generated here (local builds)
 
 
 # --------------------------------------------------------------------------- workers
@@ -146,7 +147,11 @@ def _design(spec: Spec) -> pd.DataFrame:
     return hit
 
 
-def _route(spec: Spec, port_name: str, index: int, direction: str, family: str = "port"):
+def _route(spec: Spec, port_name: str, index: int, direction: str, family: str = "port",
+           routes_dir: str = ""):
+    """(port, RouteSpec, Route, major places, summary) of a design road, made once per process;
+    with ``routes_dir`` its route file is written there as it is made (the build's
+    ``routes/``, so the road is not generated a second time to be written)."""
     key = (spec.digest, port_name, index, direction, family)
     hit = _ROUTE_CACHE.get(key)
     if hit is None:
@@ -155,6 +160,8 @@ def _route(spec: Spec, port_name: str, index: int, direction: str, family: str =
         from dray.physics.errors import DrayWarning
 
         port, rspec, obj = design_route_geojson(spec, port_name, index, direction, family)
+        if routes_dir:
+            _write_route(Path(routes_dir), rspec, direction, obj)
         with warnings.catch_warnings():  # a router's roads without maxspeed take the defaults
             warnings.simplefilter("ignore", DrayWarning)
             r = to_route(obj)
@@ -198,7 +205,7 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
         family = str(r.route_family) if "route_family" in has else "port"
         wmode = str(r.weather) if "weather" in has else "climate"
         port, rspec, route, places, rsum = _route(spec, r.port, int(r.route), r.direction,
-                                                  family)
+                                                  family, task.routes_dir)
         day = trip_day(port, route, r.direction, int(r.month), r.day_type, spec.seed,
                        int(r.route), places)
         visit = _visit(str(r.terminal_visit) if tv is not None else "none", spec.seed,
@@ -455,17 +462,28 @@ def partition_rows(design: pd.DataFrame, size: int) -> list[np.ndarray]:
     return [order[i:i + size] for i in range(0, len(order), size)]
 
 
+def _route_file(routes: Path, rs: RouteSpec, direction: str) -> Path:
+    return routes / rs.port / f"{rs.route_id}_{direction}.geojson"
+
+
+def _write_route(routes: Path, rs: RouteSpec, direction: str, obj: dict) -> None:
+    f = _route_file(routes, rs, direction)
+    if not f.exists():
+        f.parent.mkdir(parents=True, exist_ok=True)
+        _atomic_bytes(f, geojson_text(obj).encode())
+
+
 def _write_routes(out: Path, spec: Spec, design: pd.DataFrame) -> None:
-    """The route file of every road a trip of the design drives (each once)."""
+    """The route file of every road a trip of the design drives (each once); a road whose file
+    a worker wrote already (as it generated the road) is not generated again."""
     keys = _route_keys(design).drop_duplicates()
     for port_name, fam, k, d in keys.itertuples(index=False):
-        folder = out / "routes" / str(port_name)
-        _port, rs, obj = design_route_geojson(spec, str(port_name), int(k), str(d),
-                                              "port" if spec.route_files else str(fam))
-        f = folder / f"{rs.route_id}_{d}.geojson"
-        if not f.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            _atomic_bytes(f, geojson_text(obj).encode())
+        fam = "port" if spec.route_files else str(fam)
+        rs = RouteSpec(str(port_name), int(k), spec.seed, 0.0, fam)
+        if _route_file(out / "routes", rs, str(d)).exists():
+            continue
+        _port, rs, obj = design_route_geojson(spec, str(port_name), int(k), str(d), fam)
+        _write_route(out / "routes", rs, str(d), obj)
 
 
 def _die_with_parent() -> None:
@@ -513,7 +531,11 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
     design = _design(spec)
     chunks = partition_rows(design, spec.partition_size)
     n_parts = len(chunks)
-    tasks = [PartitionTask(spec.source, i, 0, 0, tuple(int(x) for x in chunks[i]))
+    # local workers write each road's route file as they make it; Dask workers may not share
+    # this file system, so there the files are written here, while the workers simulate
+    here = "" if client is not None else str(out / "routes")
+    tasks = [PartitionTask(spec.source, i, 0, 0, tuple(int(x) for x in chunks[i]),
+                           routes_dir=here)
              for i in range(n_parts) if i not in keep]
     execution = {"scheduler": scheduler or "local", "workers": workers}
     parts = dict(keep)
@@ -536,14 +558,13 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
         if progress:
             progress(done_rows, spec.n, session)
 
-    if client is not None or (workers > 1 and len(tasks) > 1):
+    if client is not None:
         from concurrent.futures import ThreadPoolExecutor
 
         writer = ThreadPoolExecutor(1)  # the route files, while the workers simulate
         routes = writer.submit(_write_routes, out, spec, design)
         writer.shutdown(wait=False)
     else:
-        _write_routes(out, spec, design)
         routes = None
     if client is not None:
         _run_dask(client, tasks, finished)
@@ -562,6 +583,8 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
                 finished(futs[f], f.result())
     if routes is not None:
         routes.result()  # waits; re-raises the writer's error
+    else:  # the roads of partitions kept from an interrupted build, or made before
+        _write_routes(out, spec, design)
     return read_manifest(out)
 
 

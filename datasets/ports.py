@@ -145,12 +145,27 @@ def load_port(name: str, path: str | Path | None = None) -> Port:
         p = DATA / "ports" / f"{PortName.check(name, ParameterError)}.toml"
     else:
         p = Path(path)
+    try:  # a port is read once per content: a design's every trip asks for its port
+        key = (str(p), digest(p))
+    except OSError:
+        key = None  # read_toml names the problem
+    hit = _PORTS.get(key) if key else None
+    if hit is not None:
+        return hit
     d = read_toml(p)
     known_sections(d, ["port", "terrain", "corridors"], str(p))
     corr = d.get("corridors")
     if not isinstance(corr, dict) or not corr:
         raise ParameterError(f"{p}: missing section [corridors.NAME] (at least one corridor)")
-    return Port(port=section(PortInfo, d.get("port"), "port"),
+    port = Port(port=section(PortInfo, d.get("port"), "port"),
                 terrain=section(Terrain, d.get("terrain"), "terrain"),
                 corridors={k: section(Corridor, v, f"corridors.{k}") for k, v in corr.items()},
                 digest=digest(p))
+    if key:
+        if len(_PORTS) >= 64:
+            _PORTS.clear()
+        _PORTS[key] = port
+    return port
+
+
+_PORTS: dict[tuple[str, str], Port] = {}

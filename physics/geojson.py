@@ -419,6 +419,46 @@ def _coords(raw: Any, where: str) -> np.ndarray:
     if len(raw) > MAX_VERTICES:
         raise RouteError(f"{where}: {len(raw):,} positions; the valid range is up to "
                          f"{MAX_VERTICES:,} per route")
+    a = _regular_coords(raw)
+    if a is None:
+        a = _checked_coords(raw, where)
+    if not np.all(np.isfinite(a)):
+        k = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
+        raise RouteError(f"{where}: position {k} = {shown(raw[k], 80)} is not finite (lon "
+                         "-180..180, lat -90..90, elevation -500..9000 m)")
+    bad = (np.abs(a[:, 0]) > 180) | (np.abs(a[:, 1]) > 90)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise RouteError(f"{where}: position {k} = {shown(raw[k], 80)} has lon outside -180..180 "
+                         "or lat outside -90..90")
+    if a.shape[1] == 3 and np.any((a[:, 2] < -500) | (a[:, 2] > 9000)):
+        k = int(np.argmax((a[:, 2] < -500) | (a[:, 2] > 9000)))
+        raise RouteError(f"{where}: elevation {a[k, 2]:g} m at position {k} outside -500..9000 m")
+    return a
+
+
+_NUMBERS = {float, int}  # exactly these types: bool is its own, never a coordinate
+
+
+def _regular_coords(raw: list) -> np.ndarray | None:
+    """The positions as an array when they are all lists of 2 or 3 plain numbers (a generated
+    or well-formed route: a few passes at C speed), else ``None``: the checked path then reads
+    them one by one and names the first bad one.  The same array as that path's."""
+    if not all(type(c) is list for c in raw):
+        return None
+    lengths = {len(c) for c in raw}
+    if len(lengths) != 1 or not lengths <= {2, 3}:
+        return None
+    if not {type(x) for c in raw for x in c} <= _NUMBERS:
+        return None
+    try:
+        return np.array(raw, dtype=float)
+    except OverflowError:  # an integer too large for a float: the checked path names it
+        return None
+
+
+def _checked_coords(raw: list, where: str) -> np.ndarray:
+    """The positions read one by one (a fourth coordinate, e.g. a time, is dropped)."""
     rows = []
     for k, c in enumerate(raw):
         if (not isinstance(c, list) or len(c) < 2 or len(c) > 4
@@ -433,20 +473,7 @@ def _coords(raw: Any, where: str) -> np.ndarray:
                              ) from None
     if len({len(r) for r in rows}) != 1:
         raise RouteError(f"{where}: positions mix 2 and 3 coordinates")
-    a = np.array(rows)
-    if not np.all(np.isfinite(a)):
-        k = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
-        raise RouteError(f"{where}: position {k} = {shown(raw[k], 80)} is not finite (lon "
-                         "-180..180, lat -90..90, elevation -500..9000 m)")
-    bad = (np.abs(a[:, 0]) > 180) | (np.abs(a[:, 1]) > 90)
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        raise RouteError(f"{where}: position {k} = {shown(raw[k], 80)} has lon outside -180..180 "
-                         "or lat outside -90..90")
-    if a.shape[1] == 3 and np.any((a[:, 2] < -500) | (a[:, 2] > 9000)):
-        k = int(np.argmax((a[:, 2] < -500) | (a[:, 2] > 9000)))
-        raise RouteError(f"{where}: elevation {a[k, 2]:g} m at position {k} outside -500..9000 m")
-    return a
+    return np.array(rows)
 
 
 MAX_DEPTH = 16  # nesting of Features, FeatureCollections and GeometryCollections

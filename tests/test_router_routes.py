@@ -21,6 +21,10 @@ import pytest
 
 from .conftest import ROOT, run_dray
 
+# the shipped models judged on routes no generator made: minutes of subprocesses, the
+# validation tier (make test-validation, CI)
+pytestmark = pytest.mark.validation
+
 ROUTES = sorted((ROOT / "tests" / "data" / "router").glob("*.geojson"))
 CASES = [(t, temp, payload) for t in ("electric", "diesel") for temp in ("3", "30")
          for payload in ("6000", "18000")]

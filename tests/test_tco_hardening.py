@@ -406,3 +406,66 @@ def test_the_cli_warns_once_of_a_payload_above_the_limit(tmp_path, monkeypatch):
     assert rc == 0, err
     warned = [ln for ln in err.splitlines() if ln.startswith("dray: warning: ")]
     assert len(warned) == 1 and "payload_kg = 29000 kg is more than" in warned[0], err
+
+
+# ------------------------------------------------------------------ duty strings, any text
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+def _duty_text():
+    from dray.surrogate.t3co import DUTY_KEYS
+
+    key = st.one_of(st.sampled_from(sorted(DUTY_KEYS)), st.text(max_size=6))
+    value = st.one_of(st.sampled_from(["electric", "diesel", "savannah", "60000", "6e4",
+                                       "1250.5", "-3", "0", "1e400", "nan", "inf", "6_0000",
+                                       "\u0666\u0660", "\uff16", " ", ""]),
+                      st.integers(-10**6, 10**7).map(str), st.floats().map(repr),
+                      st.text(max_size=8))
+    item = st.one_of(st.tuples(key, value).map(lambda kv: f"{kv[0]}={kv[1]}"),
+                     st.text(max_size=8))
+    number = st.one_of(st.integers(1, 200_000).map(str), st.floats(1.0, 2e5).map(repr))
+    required = st.tuples(st.sampled_from(["electric", "diesel"]), number, number).map(
+        lambda t: [f"truck={t[0]}", f"annual_miles={t[1]}", f"payload_kg={t[2]}"])
+    # mostly a well-formed duty with extra items around it, so that both sides are reached
+    return st.one_of(st.tuples(st.permutations(["truck=electric", "annual_miles=60000",
+                                                "payload_kg=12000"]), st.lists(item, max_size=2))
+                     .map(lambda t: ",".join([*t[0], *t[1]])),
+                     st.tuples(required, st.lists(item, max_size=2))
+                     .map(lambda t: ",".join([*t[0], *t[1]])),
+                     st.lists(item, max_size=7).map(",".join))
+
+
+PARSED: list[str] = []
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(text=_duty_text())
+def test_any_duty_text_is_parsed_into_valid_values_or_refused_in_one_line(text):
+    import math
+
+    from dray.physics.errors import DrayUsageError
+    from dray.surrogate.t3co import DUTY_KEYS, DUTY_RANGES, parse_duty
+
+    try:
+        d = parse_duty(text)
+    except DrayUsageError as exc:
+        assert str(exc).startswith("--duty") and "\n" not in str(exc)
+        return
+    PARSED.append(text)
+    assert {"truck", "annual_miles", "payload_kg"} <= set(d) <= set(DUTY_KEYS)
+    for k, v in d.items():
+        if DUTY_KEYS[k] is str:
+            assert isinstance(v, str) and v and v.isprintable()
+        else:
+            low, high, _unit = DUTY_RANGES[k]
+            assert math.isfinite(v) and low <= v <= high
+    # each key once in the text: a parsed duty never hides a second value
+    keys = [p.partition("=")[0].strip() for p in text.split(",") if p.strip()]
+    assert len(keys) == len(set(keys))
+
+
+def test_the_duty_text_strategy_reaches_parsed_duties():
+    if not PARSED:  # run alone: the property test fills it when it runs first in this file
+        test_any_duty_text_is_parsed_into_valid_values_or_refused_in_one_line()
+    assert len(PARSED) >= 30

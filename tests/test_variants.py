@@ -102,6 +102,7 @@ def test_truck_features_follow_the_truck_file_body_and_tyres():
 
 
 @pytest.mark.slow
+@pytest.mark.validation  # a training method judged on a truck it never saw: the validation tier
 def test_leave_one_truck_out_answers_an_unseen_truck(tmp_path):
     """Cross-validation by truck (dray surrogate crossval): each electric library truck left
     out in turn, a quick model trained on the other two (as built and scaled; 600 trips)
