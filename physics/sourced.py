@@ -148,7 +148,9 @@ def _in_range(name: str, value: Any, low: float, high: float, unit: str) -> None
     bad = a[(a < low) | (a > high)]
     if bad.size:
         u = f" {unit}" if unit else ""
-        raise ParameterError(f"{name} = {bad[0]:g}{u} is outside the physical range "
+        b = float(bad[0])
+        shown_b = f"{b:.0f}" if b.is_integer() and abs(b) < 1e16 else f"{b:g}"
+        raise ParameterError(f"{name} = {shown_b}{u} is outside the physical range "
                              f"{low:g}..{high:g}{u}")
 
 
