@@ -86,9 +86,7 @@ class FleetSpec:
         if self.powertrain == "diesel" and self.battery_kwh is not None:
             raise DrayUsageError("--battery-kwh applies to battery-electric trucks only")
         parse_payload_dist(self.payload_dist)
-        lo, hi = self.distance_km
-        trips = (self.trucks * self.annual_miles * KM_PER_MILE * len(self.months) / 12.0
-                 / max(0.5 * (lo + hi), 1.0))
+        trips = expected_trips(self)
         if trips > MAX_TRIPS:
             raise DrayUsageError(f"--trucks {self.trucks} x --annual-miles {self.annual_miles:g} "
                                  f"is about {trips:,.0f} trips a year; at most {MAX_TRIPS:,} "
@@ -96,6 +94,30 @@ class FleetSpec:
 
 
 MAX_TRIPS = 1_000_000  # trips of one fleet year (the itineraries are held in memory)
+
+
+def expected_trips(spec: FleetSpec) -> float:
+    """The number of trips :func:`itineraries` draws for ``spec``, in expectation, without
+    drawing them (the size check before any work).
+
+    Each truck-month draws round trips (out and back on a road of the port's pool, chosen
+    uniformly) until its share of the annual distance is reached; the round trip that crosses
+    it counts whole.  Renewal theory gives the expected number of round trips to pass a
+    distance ``t`` as ``t / mu + E[X^2] / (2 mu^2)`` (the elementary renewal theorem with its
+    second-order term, exact in the limit of many trips a month; X the round-trip length, mu
+    its mean), with the pool's own road lengths (the generator's distances of
+    :func:`~dray.datasets.routes.route_distance_km`)."""
+    from dray.datasets.routes import route_distance_km
+
+    lo, hi = spec.distance_km
+    x = 2.0 * np.array([route_distance_km(spec.port, i, spec.seed, lo, hi)
+                        for i in range(spec.routes)])
+    mu, second = float(np.mean(x)), float(np.mean(x * x))
+    year = 366 if calendar.isleap(YEAR) else 365
+    annual_km = spec.annual_miles * KM_PER_MILE
+    per_truck = sum(annual_km * calendar.monthrange(YEAR, m)[1] / year / mu
+                    + second / (2.0 * mu * mu) for m in spec.months)
+    return 2.0 * spec.trucks * per_truck  # each round trip is two trips
 
 
 def parse_payload_dist(text: str):

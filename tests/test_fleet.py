@@ -10,7 +10,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dray.surrogate.fleet import KM_PER_MILE, YEAR, FleetSpec, check_against_physics, run_fleet
+from dray.physics.errors import DrayUsageError
+from dray.surrogate.fleet import (
+    KM_PER_MILE,
+    YEAR,
+    FleetSpec,
+    check_against_physics,
+    itineraries,
+    run_fleet,
+)
 
 from .conftest import run_dray
 
@@ -186,3 +194,27 @@ def test_fleet_size_is_checked_up_front():
         FleetSpec(trucks=10_000).validate()
     FleetSpec(trucks=100).validate()
     assert MAX_TRIPS == 1_000_000
+
+
+@pytest.mark.parametrize("kw", [dict(port="savannah", trucks=40),
+                                dict(port="houston", trucks=3, annual_miles=50_000),
+                                dict(port="seattle_tacoma", trucks=7, annual_miles=30_000,
+                                     distance_km=(5.0, 30.0), months=(1, 7))])
+def test_the_size_estimate_is_what_the_itineraries_draw(kw):
+    """The size check before any work estimates the trips the year will hold (renewal theory
+    on the pool's road lengths): within 5 % of the itineraries drawn (the estimate of issue
+    23's probe was 2.45x low)."""
+    from dray.surrogate.fleet import expected_trips
+
+    spec = FleetSpec(**kw)
+    assert expected_trips(spec) == pytest.approx(len(itineraries(spec)), rel=0.05)
+
+
+def test_a_fleet_beyond_the_trip_limit_is_refused_before_drawing_it(monkeypatch):
+    import dray.surrogate.fleet as fl
+
+    monkeypatch.setattr(fl, "itineraries", lambda *_a, **_k: pytest.fail("drawn"))
+    with pytest.raises(DrayUsageError, match=r"--trucks 1200 x --annual-miles 60000 is about "
+                                             r"2,2[0-9]{2},[0-9]{3} trips a year; at most "
+                                             r"1,000,000"):
+        fl.FleetSpec(trucks=1200).validate()
