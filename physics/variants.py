@@ -27,7 +27,6 @@ digest differs from the original's unless every factor is 1.
 
 from __future__ import annotations
 
-import copy
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -76,7 +75,7 @@ def _scaled(truck: str, drag: float, mass: float, power: float):
     from .params import _build
 
     m = read_truck(truck)
-    data = copy.deepcopy(m.data)
+    data = m.data  # a fresh merge of fresh parses (read_toml copies out of its cache)
     kind = _leaf_value(data["vehicle"]["powertrain"])
     for key, factor in (("drag", drag), ("mass", mass), ("power", power)):
         if factor == 1.0:
