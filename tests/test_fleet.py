@@ -186,11 +186,14 @@ def test_fleet_refuses_a_non_empty_out_folder(tmp_path):
 
 
 def test_fleet_size_is_checked_up_front():
-    """Issue 10: --trucks 10000 at the default mileage ran into gigabytes and time-outs."""
+    """Issue 10: --trucks 10000 at the default mileage ran into gigabytes and time-outs.  The
+    estimate is 250 times a 40-truck year (74,264 trips drawn, 74,625 estimated: about
+    18.6 M; the old midpoint estimate said 7.5 M, 2.45x low)."""
     from dray.physics.errors import DrayUsageError
     from dray.surrogate.fleet import MAX_TRIPS
 
-    with pytest.raises(DrayUsageError, match=r"about 7,5\d\d,\d{3} trips a year; at most 1,000,000"):
+    with pytest.raises(DrayUsageError, match=r"about 18,[5-7]\d\d,\d{3} trips a year; at most "
+                                             r"1,000,000"):
         FleetSpec(trucks=10_000).validate()
     FleetSpec(trucks=100).validate()
     assert MAX_TRIPS == 1_000_000
