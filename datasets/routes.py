@@ -237,13 +237,35 @@ def normalize_geojson(obj: dict, name: str) -> dict:
 
 
 def route_geojson(port: Port, spec: RouteSpec, direction: str) -> dict:
-    if spec.family == "port":
-        out = generate_geojson(port, spec)
-    else:
-        from .families import family_geojson
+    """Road ``spec`` of ``port`` driven ``direction`` (GeoJSON, deterministic).  The last few
+    roads are kept: a design's partitions hold a road's two directions side by side, and the
+    inbound road is the outbound one reversed, so each road is generated once.  Every call
+    returns its own features and properties (the positions are shared, never changed)."""
+    key = (port.name, port.digest, spec)
+    out = _OUTBOUND.get(key)
+    if out is None:
+        if spec.family == "port":
+            out = generate_geojson(port, spec)
+        else:
+            from .families import family_geojson
 
-        out = family_geojson(port, spec)
-    return out if direction == "outbound" else reverse_geojson(out)
+            out = family_geojson(port, spec)
+        if len(_OUTBOUND) >= 4:
+            _OUTBOUND.pop(next(iter(_OUTBOUND)))
+        _OUTBOUND[key] = out
+    return _fresh(out) if direction == "outbound" else reverse_geojson(out)
+
+
+_OUTBOUND: dict[tuple, dict] = {}
+
+
+def _fresh(obj: dict) -> dict:
+    """A copy of a route's objects (feature, geometry, properties) over the same positions."""
+    return {**obj, "properties": dict(obj["properties"]),
+            "features": [{**f, "properties": dict(f["properties"]),
+                          "geometry": {**f["geometry"],
+                                       "coordinates": list(f["geometry"]["coordinates"])}}
+                         for f in obj["features"]]}
 
 
 def geojson_text(obj: dict) -> str:

@@ -9,7 +9,6 @@ and converts it to SI in its ``pack`` function, the one place units change.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import tomllib
 from dataclasses import MISSING, field, fields
@@ -46,7 +45,17 @@ def read_toml(path: Path | Any) -> dict:
         if len(_PARSED) >= _PARSED_MAX:
             _PARSED.pop(next(iter(_PARSED)))
         _PARSED[text] = parsed
-    return copy.deepcopy(_PARSED[text])
+    return _copy(_PARSED[text])
+
+
+def _copy(obj: Any) -> Any:
+    """A copy of parsed TOML: its tables and arrays new, its values (str, numbers, booleans,
+    dates: all immutable) shared -- what ``copy.deepcopy`` gives, without its memo."""
+    if isinstance(obj, dict):
+        return {k: _copy(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_copy(v) for v in obj]
+    return obj
 
 
 def _read_text(path: Path | Any) -> str:
