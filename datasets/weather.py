@@ -160,20 +160,23 @@ def _day(port, route, month, seed, route_key, places, temps, d, day_type) -> Tri
 
 
 def month_weather_grids(port: Port, route: Route, direction: str, month: int, seed: int,
-                        route_key: int, places: np.ndarray) -> dict[str, np.ndarray]:
-    """Every day of the synthetic month at once: ``Weather.on_grid`` arrays with a leading day
-    axis (for :func:`dray.datasets.summary.weather_summary`); day ``d`` equals
-    ``any_day(..., d + 1, ...).weather.on_grid(route.elevation_m)``."""
+                        route_key: int, places: np.ndarray,
+                        days: list[int] | None = None) -> dict[str, np.ndarray]:
+    """Every day of the synthetic month at once (or the 0-based ``days`` only, in that
+    order): ``Weather.on_grid`` arrays with a leading day axis (for
+    :func:`dray.datasets.summary.weather_summary`); day ``d`` equals
+    ``any_day(..., d + 1, ...).weather.on_grid(route.elevation_m)``, whichever days are
+    asked with it (each day's row is computed on its own)."""
     from dray.physics.road import T0_K, air_density, pressure_at_elevation
 
     s = route.distance_m
     temps, _days = _route_month(port, route, direction, month, seed, route_key, places)
-    n_days = temps.shape[0]
-    temp_k = np.stack([np.interp(s, s[places], temps[d]) for d in range(n_days)]) + T0_K
+    which = range(temps.shape[0]) if days is None else [int(d) for d in days]
+    temp_k = np.stack([np.interp(s, s[places], temps[d]) for d in which]) + T0_K
     p = np.asarray(pressure_at_elevation(route.elevation_m, Weather().sea_level_pressure_pa),
                    float) * np.ones(s.size)
     rho = np.asarray(air_density(temp_k, p[None, :], port.port.humidity), float)
-    winds = [_day_wind(port, month, seed, route_key, d) for d in range(n_days)]
+    winds = [_day_wind(port, month, seed, route_key, d) for d in which]
     wind = np.array([w for w, _ in winds])[:, None] * np.ones(s.size)
     wfrom = np.radians(np.array([f for _, f in winds]))[:, None] * np.ones(s.size)
     return {"temp_k": temp_k, "rho_kgm3": rho, "wind_mps": wind, "wind_from_rad": wfrom}

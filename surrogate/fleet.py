@@ -224,18 +224,24 @@ def trip_features(spec: FleetSpec, trips: pd.DataFrame, empty, top_kg: float) ->
     port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
     vehicle = vehicle_stats(empty)
     stats = []
-    keys = trips[["route", "direction", "month"]].drop_duplicates().itertuples(index=False)
-    wx: dict[tuple, dict] = {}
-    for r_i, direction, month in keys:
+    # the weather of the days driven on each road and month (each day's row is the same
+    # whichever days are computed with it)
+    driven = trips.groupby(["route", "direction", "month"], sort=False)["day"].unique()
+    wx: dict[tuple, tuple[dict, dict]] = {}
+    for (r_i, direction, month), days in driven.items():
         r, _, places = pool[r_i][1][direction]
-        wx[(r_i, direction, month)] = weather_summary(
-            r, month_weather_grids(port, r, direction, int(month), spec.seed, r_i, places))
+        order = sorted(int(d) for d in days)
+        grids = month_weather_grids(port, r, direction, int(month), spec.seed, r_i, places,
+                                    days=[d - 1 for d in order])
+        wx[(r_i, direction, month)] = (weather_summary(r, grids),
+                                       {d: j for j, d in enumerate(order)})
     payload = trips["payload_kg"].to_numpy(float).clip(0.0, top_kg)
     trips["payload_kg"] = payload
     for t, p in zip(trips.itertuples(index=False), payload, strict=True):
         st = dict(pool[t.route][1][t.direction][1])
-        w = wx[(t.route, t.direction, t.month)]
-        st.update({k: float(v[t.day - 1]) for k, v in w.items()})
+        w, at = wx[(t.route, t.direction, t.month)]
+        j = at[int(t.day)]
+        st.update({k: float(v[j]) for k, v in w.items()})
         st.update(vehicle, gross_mass_kg=empty.gross_mass_kg + p)
         stats.append(st)
     return from_stats(pd.DataFrame(stats), spec.powertrain)
