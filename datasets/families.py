@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .ports import PORTS, Port
-from .routes import RouteSpec, _corridor, _elevation
+from .routes import RouteSpec, _corridor, _elevation, rounded
 
 FAMILIES = ("port", "router", "cycle", "telematics")
 
@@ -134,14 +134,13 @@ def router_geojson(port: Port, spec: RouteSpec) -> dict:
         pos += rng.uniform(5000.0, 30_000.0)
     z = z + rng.normal(0.0, math.exp(rng.uniform(*np.log(DEM_NOISE_M))), s.size)  # DEM noise
     lon, lat = _straight_polyline(rng, port, corridor, s)
-    lon_l, lat_l, z_l = lon.tolist(), lat.tolist(), z.tolist()
+    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
     feats = []
     start = 0.0
     for length, cls in secs:
         i0 = int(np.searchsorted(s, start - 1e-6))
         i1 = min(int(np.searchsorted(s, start + length)), s.size - 1)
-        coords = [[round(lon_l[i], 6), round(lat_l[i], 6), round(z_l[i], 1)]
-                  for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
         props = {"highway": cls}
         if rng.uniform() < MAXSPEED_SHARE:
             props["maxspeed"] = f"{float(rng.choice(_CLASS_MPH[cls])):g} mph"
@@ -260,14 +259,13 @@ def cycle_geojson(port: Port, spec: RouteSpec) -> dict:
     z = np.interp(s, road.distance_m, road.elevation_m)
     z = z - z.min() + max(float(corridor.trend_m(np.array([0.0]))[0]), 0.0)
     lon, lat = _straight_polyline(rng, port, corridor, s)
-    lon_l, lat_l, z_l = lon.tolist(), lat.tolist(), z.tolist()
+    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 2)
     feats = []
     for lo, hi, lim in _limit_sections(road.distance_m[road.distance_m <= dist],
                                        road.speed_limit_mps[road.distance_m <= dist]):
         i0 = int(np.searchsorted(s, lo - 1e-6))
         i1 = min(int(np.searchsorted(s, hi)), s.size - 1)
-        coords = [[round(lon_l[i], 6), round(lat_l[i], 6), round(z_l[i], 2)]
-                  for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
         feats.append({"type": "Feature", "properties": {"speed_limit_kph": lim},
                       "geometry": {"type": "LineString", "coordinates": coords}})
     for pos, dwell in zip(road.stop_distance_m, road.stop_dwell_s, strict=True):
@@ -380,7 +378,7 @@ def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
     jit = rng.normal(0.0, GPS_JITTER_M, (2, s.size)) * standing
     lat = lat + jit[0] / 110_574.0
     lon = lon + jit[1] / (111_320.0 * np.cos(np.radians(lat)))
-    lon_l, lat_l, z_l = lon.tolist(), lat.tolist(), z.tolist()
+    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
     feats = []
     cut = np.concatenate([[0], np.flatnonzero(np.diff(k) != 0) + 1, [s.size]])
     for a0, b0 in zip(cut[:-1], cut[1:], strict=True):
@@ -391,8 +389,7 @@ def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
         else:
             props["highway"] = cls
         i0 = max(int(a0) - 1, 0)  # sections share their joint fix
-        coords = [[round(lon_l[i], 6), round(lat_l[i], 6), round(z_l[i], 1)]
-                  for i in range(i0, int(b0))]
+        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, int(b0))]
         if len(coords) >= 2:
             feats.append({"type": "Feature", "properties": props,
                           "geometry": {"type": "LineString", "coordinates": coords}})

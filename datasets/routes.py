@@ -124,6 +124,25 @@ def _polyline(rng: np.random.Generator, port: Port, corridor, n: int
     return lon, lat
 
 
+def rounded(x: np.ndarray, ndigits: int) -> list[float]:
+    """``[round(v, ndigits) for v in x]``, the same floats to the last bit, at numpy's speed.
+
+    Python rounds a float's exact decimal value (ties to even) and returns the float nearest
+    the rounded decimal; ``rint(x * 10**n) / 10**n`` is that float too unless the product's
+    rounding error moves it across a half (ties included).  The error is below 1e-6 of a unit
+    for any |x * 10**n| < 1e9, so the values whose product lies within 1e-6 of a half, or is
+    that large, are rounded by Python itself."""
+    x = np.asarray(x, dtype=float)
+    scale = 10.0 ** ndigits
+    y = x * scale
+    out = np.rint(y) / scale
+    near = (np.abs(np.abs(y - np.floor(y)) - 0.5) < 1e-6) | ~(np.abs(y) < 1e9)
+    vals = out.tolist()
+    for i in np.flatnonzero(near).tolist():
+        vals[i] = round(float(x[i]), ndigits)
+    return vals
+
+
 def generate_geojson(port: Port, spec: RouteSpec) -> dict:
     """The outbound route of ``spec`` as a GeoJSON FeatureCollection (deterministic)."""
     rng = np.random.default_rng([spec.seed, PORTS.index(port.name), spec.index, 2])
@@ -134,14 +153,14 @@ def generate_geojson(port: Port, spec: RouteSpec) -> dict:
     corridor = _corridor(rng, port)
     lon, lat = _polyline(rng, port, corridor, n)
     z = _elevation(rng, port, corridor, s)
+    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
     feats: list[dict] = []
     stops: list[tuple[float, str, float]] = []
     start = 0.0
     for length, limit, road in secs:
         i0 = int(np.searchsorted(s, start - 1e-6))
         i1 = min(int(np.searchsorted(s, start + length)), n - 1)
-        coords = [[round(float(lon[i]), 6), round(float(lat[i]), 6), round(float(z[i]), 1)]
-                  for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
         feats.append({"type": "Feature",
                       "properties": {"speed_limit_kph": round(float(limit), 3), "highway": road},
                       "geometry": {"type": "LineString", "coordinates": coords}})

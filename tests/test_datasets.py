@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import signal
 import subprocess
@@ -502,3 +503,19 @@ def test_datasets_user_routes_replace_the_generated_ones(tmp_path):
     B._ROUTE_CACHE.clear()  # a new process would read the file again
     with pytest.raises(BuildError, match="changed since the design was made"):
         B.simulate_partition(B.PartitionTask(man["spec"], 0, 0, 10))
+
+
+@pytest.mark.parametrize("ndigits", [1, 2, 6])
+def test_vectorised_rounding_is_pythons_to_the_last_bit(ndigits):
+    """Generated roads round their positions with numpy: the same floats as ``round`` (so the
+    same GeoJSON bytes), including the halves and the values next to them."""
+    from dray.datasets.routes import rounded
+
+    rng = np.random.default_rng(3)
+    halves = (np.arange(-20_000, 20_000) + 0.5) / 10.0 ** ndigits
+    x = np.concatenate([rng.uniform(-180.0, 180.0, 200_000), rng.uniform(-500.0, 9000.0, 50_000),
+                        halves, np.nextafter(halves, np.inf), np.nextafter(halves, -np.inf),
+                        [0.0, -0.0, 1e300, -1e300, 5e-324, 2.675, 0.125, -2.5e-6]])
+    got, want = rounded(x, ndigits), [round(float(v), ndigits) for v in x]
+    assert got == want
+    assert [math.copysign(1.0, v) for v in got] == [math.copysign(1.0, v) for v in want]
