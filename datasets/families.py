@@ -101,20 +101,28 @@ def _straight_polyline(rng, port: Port, corridor, s: np.ndarray):
     heading = math.radians((corridor.bearing_from_deg + rng.uniform(0, corridor.width_deg))
                            % 360.0)
     base = heading
-    sl = s.tolist()  # Python floats: the same arithmetic as numpy's scalars, without their cost
-    lon = [0.0] * len(sl)
-    lat = [0.0] * len(sl)
-    lon[0], lat[0] = float(port.port.terminal_lon), float(port.port.terminal_lat)
+    sl = s.tolist()
+    # the legs: vertex i turns when it reaches the next turn's distance (drawn as it is reached)
+    legs, at = [(1, heading)], 1
     next_turn = rng.uniform(2000.0, 12_000.0)
-    for i in range(1, len(sl)):
-        if sl[i] >= next_turn:
-            heading = base + math.radians(rng.uniform(-35.0, 35.0))
-            next_turn = sl[i] + rng.uniform(2000.0, 12_000.0)
-        step = sl[i] - sl[i - 1]
-        lat[i] = lat[i - 1] + step * math.cos(heading) / 110_574.0
-        lon[i] = lon[i - 1] + step * math.sin(heading) / (
-            111_320.0 * math.cos(math.radians(lat[i - 1])))
-    return np.array(lon), np.array(lat)
+    while True:
+        at = bisect.bisect_left(sl, next_turn, lo=at)
+        if at >= len(sl):
+            break
+        legs.append((at, base + math.radians(rng.uniform(-35.0, 35.0))))
+        next_turn = sl[at] + rng.uniform(2000.0, 12_000.0)
+        at += 1
+    ends = [a for a, _h in legs[1:]] + [len(sl)]
+    counts = [e - a for (a, _h), e in zip(legs, ends, strict=True)]
+    cos_h = np.repeat([math.cos(h) for _a, h in legs], counts)
+    sin_h = np.repeat([math.sin(h) for _a, h in legs], counts)
+    # each vertex from the one before, in order (cumsum adds left to right, as the loop did;
+    # the cosines of the latitudes by libm, as before)
+    step = np.diff(s)
+    lat = np.cumsum(np.concatenate([[float(port.port.terminal_lat)], step * cos_h / 110_574.0]))
+    across = np.array([111_320.0 * math.cos(math.radians(v)) for v in lat[:-1].tolist()])
+    lon = np.cumsum(np.concatenate([[float(port.port.terminal_lon)], step * sin_h / across]))
+    return lon, lat
 
 
 def router_geojson(port: Port, spec: RouteSpec) -> dict:
