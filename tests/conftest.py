@@ -24,6 +24,41 @@ def cycles_dir() -> Path:
     return CYCLES
 
 
+def dray_main(*argv, warnings_shown: bool = False) -> tuple[int, str, str]:
+    """``dray ARGV`` through the console script's function in this process: (exit code,
+    stdout, stderr); with ``warnings_shown`` every DrayWarning is shown as the CLI shows it
+    (else the suite's filter makes it an error)."""
+    import io
+    import warnings
+
+    from dray.cli.main import main
+    from dray.physics.errors import DrayWarning
+
+    out, err = io.StringIO(), io.StringIO()
+    shown, hook = warnings.showwarning, sys.unraisablehook
+    try:
+        with warnings.catch_warnings():
+            if warnings_shown:
+                warnings.simplefilter("always", DrayWarning)
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+                main([str(a) for a in argv])
+        rc = 0
+    except SystemExit as exc:
+        rc = exc.code
+    finally:
+        warnings.showwarning, sys.unraisablehook = shown, hook
+    return rc, out.getvalue(), err.getvalue()
+
+
+def one_line_error(rc: int, err: str, code: int | None = None) -> str:
+    """The one ``dray: error:`` line of a failed command (exit ``code``, or any non-zero)."""
+    assert "Traceback" not in err, err
+    assert (rc == code) if code is not None else rc not in (0, None), (rc, err)
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("dray: error: "), err
+    return lines[0]
+
+
 def run_dray(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run the installed ``dray`` entry point (falls back to ``python -m dray``)."""
     exe = Path(sys.executable).with_name("dray")

@@ -13,7 +13,6 @@ array or an object, nested.
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import math
 import sys
@@ -25,6 +24,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dray.physics import DrayError, DrayWarning, parse_geojson, read_cycle
+
+from .conftest import dray_main, one_line_error
 
 # integers of any size: hypothesis' own (unbounded), and ones beyond a float (1e308) and
 # beyond Python's int-to-text limit (4,300 digits: json.loads, repr and str refuse them).
@@ -320,28 +321,13 @@ def bad_route_text(draw, for_predict: bool = False) -> str:
 
 
 def _one_line_error(rc: int, stderr: str) -> None:
-    assert "Traceback" not in stderr, stderr
-    assert rc not in (0, None), stderr
-    lines = stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("dray: error: "), stderr
+    one_line_error(rc, stderr)
 
 
 def _main(*argv: str) -> tuple[int, str]:
-    """``dray ARGV`` through the console script's function in this process: (exit code,
-    stderr)."""
-    from dray.cli.main import main
-
-    err = io.StringIO()
-    shown, hook = warnings.showwarning, sys.unraisablehook
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-            main(list(argv))
-        rc = 0
-    except SystemExit as exc:
-        rc = exc.code
-    finally:
-        warnings.showwarning, sys.unraisablehook = shown, hook
-    return rc, err.getvalue()
+    """``dray ARGV`` in this process: (exit code, stderr)."""
+    rc, _out, err = dray_main(*argv)
+    return rc, err
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])

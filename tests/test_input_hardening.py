@@ -6,11 +6,8 @@ truck cannot follow and summer diesel in the deep cold are warned; choices in an
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
-import sys
 import warnings
 
 import numpy as np
@@ -27,6 +24,8 @@ from dray.physics.terminal import (
     load_params,
     median_visit,
 )
+
+from .conftest import dray_main, one_line_error
 
 LON0, LAT0 = -81.10, 32.12
 COORDS = [[LON0 + 0.01 * k, LAT0, 5.0] for k in range(40)]  # ~36.8 km due east, flat
@@ -259,31 +258,12 @@ def test_cycle_headers_any_case_once_and_utf16_hinted(tmp_path):
 
 # --------------------------------------------------------------------------- the CLI
 def _dray(*argv: str) -> tuple[int, str, str]:
-    """``dray ARGV`` through the console script's function in this process: (exit code,
-    stdout, stderr), DrayWarnings shown as the CLI shows them."""
-    from dray.cli.main import main
-
-    out, err = io.StringIO(), io.StringIO()
-    shown, hook = warnings.showwarning, sys.unraisablehook
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("always", DrayWarning)
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-                main([str(a) for a in argv])
-        rc = 0
-    except SystemExit as exc:
-        rc = exc.code
-    finally:
-        warnings.showwarning, sys.unraisablehook = shown, hook
-    return rc, out.getvalue(), err.getvalue()
+    """``dray ARGV`` in this process, DrayWarnings shown as the CLI shows them."""
+    return dray_main(*argv, warnings_shown=True)
 
 
 def _error(rc: int, err: str, code: int) -> str:
-    assert "Traceback" not in err, err
-    assert rc == code, (rc, err)
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("dray: error: "), err
-    return lines[0]
+    return one_line_error(rc, err, code)
 
 
 def _json(text: str) -> dict:

@@ -9,9 +9,7 @@ tests/test_tco.py)."""
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import json
 import math
 import re
@@ -25,6 +23,8 @@ import pytest
 from dray.physics.errors import DrayUsageError, DrayWarning
 from dray.surrogate import t3co
 from dray.surrogate.t3co import Duty, check_export, check_out, parse_duty, write_inputs
+
+from .conftest import dray_main, one_line_error
 
 ELECTRIC = "truck=electric,annual_miles=60000,payload_kg=12000"
 
@@ -40,29 +40,11 @@ def _duty(name: str, powertrain: str = "electric") -> Duty:
 
 
 def _main(*argv: str) -> tuple[int, str, str]:
-    """``dray ARGV`` through the console script's function in this process: (exit code,
-    stdout, stderr)."""
-    from dray.cli.main import main
-
-    out, err = io.StringIO(), io.StringIO()
-    shown, hook = warnings.showwarning, sys.unraisablehook
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            main(list(argv))
-        rc = 0
-    except SystemExit as exc:
-        rc = exc.code
-    finally:
-        warnings.showwarning, sys.unraisablehook = shown, hook
-    return rc, out.getvalue(), err.getvalue()
+    return dray_main(*argv)
 
 
 def _one_line_error(rc: int, err: str, code: int = 2) -> str:
-    assert "Traceback" not in err, err
-    assert rc == code, err
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("dray: error: "), err
-    return lines[0]
+    return one_line_error(rc, err, code)
 
 
 @pytest.fixture

@@ -9,11 +9,8 @@ one-truck fleet year, a 2 x 2 lookup grid) or spawn the CLI are marked slow."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
-import sys
 import warnings
 from dataclasses import asdict
 from pathlib import Path
@@ -24,7 +21,7 @@ from dray.physics.errors import DrayUsageError, DrayWarning, OutOfRangeError
 from dray.surrogate import t3co
 from dray.surrogate.t3co import Duty
 
-from .conftest import run_dray
+from .conftest import dray_main, one_line_error, run_dray
 
 UNSEEN = "which the surrogate does not see"
 LOSSY = ('base = "electric"\n[motor]\n'
@@ -40,28 +37,11 @@ def _duty(name: str) -> Duty:
 
 
 def _main(*argv: str) -> tuple[int, str, str]:
-    """``dray ARGV`` in this process: (exit code, stdout, stderr)."""
-    from dray.cli.main import main
-
-    out, err = io.StringIO(), io.StringIO()
-    shown, hook = warnings.showwarning, sys.unraisablehook
-    try:
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            main(list(argv))
-        rc = 0
-    except SystemExit as exc:
-        rc = exc.code
-    finally:
-        warnings.showwarning, sys.unraisablehook = shown, hook
-    return rc, out.getvalue(), err.getvalue()
+    return dray_main(*argv)
 
 
 def _one_line_error(rc: int, err: str, code: int = 1) -> str:
-    assert "Traceback" not in err, err
-    assert rc == code, err
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("dray: error: "), err
-    return lines[0]
+    return one_line_error(rc, err, code)
 
 
 @pytest.fixture
