@@ -38,7 +38,7 @@ from dray.physics.variants import scaled_truck
 from dray.physics.weather import Weather
 
 from .columns import RESULT_COLUMNS
-from .design import Spec, design_table
+from .design import Spec, design_table, powertrains
 from .ports import load_port
 from .routes import (
     RouteSpec,
@@ -503,11 +503,21 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
-def _worker_init() -> None:  # pragma: no cover - runs in pool processes
+def _worker_init(counter, powertrains: tuple[str, ...]) -> None:  # pragma: no cover - pool
+    """One thread per worker; then the design's step loops, each worker starting at another
+    powertrain (on a fresh machine the workers compile the loops side by side)."""
     _die_with_parent()
     import numba
 
     numba.set_num_threads(1)
+    if len(powertrains) > 1:
+        with counter.get_lock():
+            k = counter.value
+            counter.value += 1
+        from dray.physics.simulate import prepare_loops
+
+        k %= len(powertrains)
+        prepare_loops(powertrains[k:] + powertrains[:k])
 
 
 def build_dataset(spec: Spec, out: str | Path, *, workers: int = 1, scheduler: str | None = None,
@@ -576,8 +586,9 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                 initializer=_worker_init) as pool:
+        kinds = tuple(sorted(set(powertrains(design.truck))))
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                 initargs=(ctx.Value("i", 0), kinds)) as pool:
             futs = {pool.submit(simulate_partition, t): t for t in tasks}
             for f in as_completed(futs):
                 finished(futs[f], f.result())

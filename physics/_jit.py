@@ -23,6 +23,7 @@ to them gets a fresh cache.  The folder is
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -151,3 +152,35 @@ def jit_inline(fn):
     on each call, which costs more than the function's own work in the step loop.
     """
     return _defer(fn, {"cache": True, "nogil": True, "inline": "always"})
+
+
+@contextlib.contextmanager
+def compile_lock(name: str):
+    """Hold the cache's lock for ``name`` across processes (a file lock in the cache folder).
+
+    The first call of a step loop in a process runs under it: processes that start together
+    (a build's workers, the test suite's) then compile each loop once, and the others load it
+    from the cache when the lock frees, instead of all compiling the same code side by side.
+    Without ``fcntl`` (Windows) or a writable cache folder it holds nothing.
+    """
+    compiled()
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    import numba
+
+    folder = Path(numba.config.CACHE_DIR)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        f = open(folder / f"{name}.lock", "a")  # noqa: SIM115 - held across the yield
+    except OSError:
+        yield
+        return
+    with f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)

@@ -16,6 +16,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import (
+    _jit,
     amt,
     battery,
     btms,
@@ -211,6 +212,21 @@ def _offsets(sizes: list[int]) -> list[int]:
     return [int(x) for x in np.concatenate([[0], np.cumsum(sizes)[:-1]])]
 
 
+_STARTED: set[str] = set()  # step loops this process has called (compiled or loaded)
+
+
+def run_loop(loop, args: tuple) -> None:
+    """Run a step loop on a batch ``args``; its first call in this process runs under the
+    cache's compile lock (:func:`dray.physics._jit.compile_lock`), so that processes started
+    together compile each loop once between them."""
+    if loop.__name__ in _STARTED:
+        loop.run(*args)
+        return
+    with _jit.compile_lock(loop.__name__.rpartition(".")[2]):
+        loop.run(*args)
+    _STARTED.add(loop.__name__)
+
+
 def run_group(items, st) -> list:
     """Simulate scenarios ``(vehicle, route, cycle | None, weather)`` of one truck object."""
     veh0 = items[0][0]
@@ -232,7 +248,7 @@ def run_group(items, st) -> list:
     kmax = (int(math.ceil(params.motion["time_max_s"].max() / st.dt_s)) + 2) if st.record else 0
     hist = loop.States(*[np.zeros((nb, kmax), glossary.dtype(f"{c}.state"))
                          for c in loop.COMPONENTS])
-    loop.run(params, grid, tables, states, ledger, hist)
+    run_loop(loop, (params, grid, tables, states, ledger, hist))
     return [_result(items[j][0], items[j][1], j, states, ledger[j], hist, wxs[j], st, loop,
                     params)
             for j in range(nb)]

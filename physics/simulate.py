@@ -328,3 +328,21 @@ def simulate_batch(scenarios: Sequence[tuple[Vehicle, Route | DriveCycle, Weathe
             results[i] = res
     return [r for r in results if r is not None]
 
+
+
+def prepare_loops(powertrains: Sequence[str] = ("electric", "diesel")) -> None:
+    """Compile (or load from the cache) the step loops of ``powertrains``, in that order.
+
+    Each loop compiles once per machine and code version (about 40-60 s on two cores, then
+    about a second from the disk cache).  Processes that start together and take the
+    powertrains in different orders compile the loops side by side, each loading the other's
+    from the cache afterwards (the compile lock of :func:`dray.physics.batch.run_loop`).
+    """
+    import numpy as np
+
+    from .route import make_cycle
+
+    t = np.arange(0.0, 12.0)
+    cycle = make_cycle(t, np.minimum(t, 5.0), name="prepare")
+    for p in powertrains:
+        simulate(make_vehicle(p), cycle)

@@ -15,6 +15,20 @@ CYCLES = ROOT / "physics" / "data" / "cycles"  # T3CO reference cycles, BSD-3-Cl
 EXAMPLES = ROOT / "examples"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _step_loops(worker_id):
+    """Each test process of ``make test`` first compiles (or loads) the two step loops, the
+    processes in opposite orders: on a fresh machine each compiles one loop while the other
+    compiles the other, and both load the second from the cache (about a minute saved; see
+    ``dray.physics.simulate.prepare_loops``).  A single process compiles as tests need."""
+    if worker_id == "master":
+        return
+    from dray.physics.simulate import prepare_loops
+
+    order = ("electric", "diesel")
+    prepare_loops(order if int(worker_id.removeprefix("gw")) % 2 == 0 else order[::-1])
+
+
 def cycle_files() -> list[Path]:
     return sorted(CYCLES.glob("*.csv"))
 
