@@ -503,7 +503,7 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
-def _worker_init(counter, powertrains: tuple[str, ...]) -> None:  # pragma: no cover - pool
+def _worker_init(counter=None, powertrains: tuple[str, ...] = ()) -> None:  # pragma: no cover
     """One thread per worker; then the design's step loops, each worker starting at another
     powertrain (on a fresh machine the workers compile the loops side by side)."""
     _die_with_parent()

@@ -215,16 +215,36 @@ def _offsets(sizes: list[int]) -> list[int]:
 _STARTED: set[str] = set()  # step loops this process has called (compiled or loaded)
 
 
-def run_loop(loop, args: tuple) -> None:
-    """Run a step loop on a batch ``args``; its first call in this process runs under the
+def run_loop(loop, args: tuple, nb: int) -> None:
+    """Run a step loop over the ``nb`` scenarios of ``args`` on numba's thread count
+    (``numba.set_num_threads``; the loop releases the GIL).
+
+    The scenarios are split into contiguous spans, a few per thread so that long and short
+    trips even out; each scenario writes only its own rows, so the split changes no bit of
+    the results.  A loop's first call in this process simulates one scenario under the
     cache's compile lock (:func:`dray.physics._jit.compile_lock`), so that processes started
-    together compile each loop once between them."""
-    if loop.__name__ in _STARTED:
-        loop.run(*args)
+    together compile each loop once between them.
+    """
+    import numba
+
+    lo = 0
+    if loop.__name__ not in _STARTED:
+        lo = min(nb, 1)
+        with _jit.compile_lock(loop.__name__.rpartition(".")[2]):
+            loop.run(*args, 0, lo)
+        _STARTED.add(loop.__name__)
+    threads = min(numba.get_num_threads(), nb - lo)
+    if threads < 2:
+        if nb > lo:
+            loop.run(*args, lo, nb)
         return
-    with _jit.compile_lock(loop.__name__.rpartition(".")[2]):
-        loop.run(*args)
-    _STARTED.add(loop.__name__)
+    from concurrent.futures import ThreadPoolExecutor
+
+    edges = np.linspace(lo, nb, min(nb - lo, 4 * threads) + 1).round().astype(int)
+    with ThreadPoolExecutor(threads) as pool:
+        for f in [pool.submit(loop.run, *args, int(a), int(b))
+                  for a, b in zip(edges[:-1], edges[1:], strict=True)]:
+            f.result()
 
 
 def run_group(items, st) -> list:
@@ -248,7 +268,7 @@ def run_group(items, st) -> list:
     kmax = (int(math.ceil(params.motion["time_max_s"].max() / st.dt_s)) + 2) if st.record else 0
     hist = loop.States(*[np.zeros((nb, kmax), glossary.dtype(f"{c}.state"))
                          for c in loop.COMPONENTS])
-    run_loop(loop, (params, grid, tables, states, ledger, hist))
+    run_loop(loop, (params, grid, tables, states, ledger, hist), nb)
     return [_result(items[j][0], items[j][1], j, states, ledger[j], hist, wxs[j], st, loop,
                     params)
             for j in range(nb)]

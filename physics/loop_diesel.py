@@ -8,16 +8,17 @@ Each step::
     -> engine, tyre and driveline-oil temperatures -> ledger
 
 The components' parameters and states are records (``dray.physics.glossary``);
-a batch of scenarios runs in one call, one scenario per thread
-(``prange``).  With recording on, every state is copied into its history
-after each step (the per-step trace).
+a batch of scenarios runs in calls over spans of it, the spans on threads
+(``dray.physics.batch.run_loop``; the loop releases the GIL).  With recording
+on, every state is copied into its history after each step (the per-step
+trace).
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
 
-from numba import njit, prange
+from numba import njit
 
 from . import (
     _jit,
@@ -38,7 +39,7 @@ COMPONENTS = ("motion", "road", "tyre", "driver", "amt", "engine", "diesel_aux",
               "driveline")
 Params = namedtuple("Params", COMPONENTS)
 States = namedtuple("States", COMPONENTS)
-# one flat tuple of the components' tables (the parallel loop takes no nested tuples)
+# one flat tuple of the components' tables
 Tables = namedtuple("Tables", amt.GearTables._fields + engine.EngineTables._fields
                     + diesel_aux.DieselAuxTables._fields)
 
@@ -164,9 +165,17 @@ def _trip(b, P, G, T, S, L, H):
     motion.finish(mp, ms, led, p[1], g)
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def run(P, G, T, S, L, H):
-    """Simulate a batch: parameter records ``P``, route grids ``G``, tables ``T``; states
-    ``S`` (final states on return), ledgers ``L``, state histories ``H`` (zero length: off)."""
-    for b in prange(P.motion.shape[0]):
+@njit(cache=True, nogil=True, _nrt=False)
+def run(P, G, T, S, L, H, lo, hi):
+    """Simulate scenarios ``lo`` to ``hi - 1`` of a batch: parameter records ``P``, route
+    grids ``G``, tables ``T``; states ``S`` (final states on return), ledgers ``L``, state
+    histories ``H`` (zero length: off).
+
+    Compiled without numba's reference counting (``_nrt=False``): the loop allocates nothing
+    and only reads and writes the arrays it is given, so counting references to them -- at
+    every record taken from a tuple of arrays -- would be pure cost (it made the loop about
+    three times slower).  Serial: the batch's threads are Python's, one span of scenarios
+    each (every scenario writes only its own rows); numba's parallel loop compiles about
+    twice as long."""
+    for b in range(lo, hi):
         _trip(b, P, G, T, S, L, H)
