@@ -607,8 +607,10 @@ def _dask_client(address: str):
                          "'dray[dask]')") from None
     if not address.startswith(("tcp://", "tls://", "ws://", "wss://")):
         raise BuildError(f"--scheduler {address!r} must be an address like tcp://HOST:PORT")
+    # Dask's own connect-timeout variable when set (a busy cluster may need longer), else 10 s
+    timeout = os.environ.get("DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT") or "10s"
     try:
-        return Client(address, timeout="10s")
+        return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise BuildError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
 

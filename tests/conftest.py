@@ -73,12 +73,17 @@ def one_line_error(rc: int, err: str, code: int | None = None) -> str:
     return lines[0]
 
 
-def run_dray(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run the installed ``dray`` entry point (falls back to ``python -m dray``)."""
+def run_dray(*args: str, cwd: Path | None = None, timeout: float = 300,
+             env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """Run the installed ``dray`` entry point (falls back to ``python -m dray``); ``env`` adds
+    variables to this process's environment."""
+    import os
+
     exe = Path(sys.executable).with_name("dray")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "dray"]
     return subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=cwd or ROOT,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+                          timeout=timeout, stdin=subprocess.DEVNULL,
+                          env=None if env is None else {**os.environ, **env})
 
 
 @contextlib.contextmanager

@@ -14,12 +14,12 @@ from dray.datasets.design import load_spec
 from .conftest import run_dray
 
 
-@pytest.mark.slow
+@pytest.mark.validation  # two rounds of training on simulated trips: about a minute
 def test_adaptive_rounds_pick_new_trips_and_write_a_dataset_and_curve(tmp_path):
     from dray.surrogate.adaptive import POOL_FACTOR, adaptive_design
 
-    budget, step = 400, 200  # two rounds of 200 trips over a pool of 1,600 candidates
-    build_dataset(load_spec("holdout", n=160), tmp_path / "ho")
+    budget, step = 200, 100  # two rounds of 100 trips over a pool of 800 candidates
+    build_dataset(load_spec("holdout", n=80), tmp_path / "ho")
     ho = read_dataset(tmp_path / "ho")
     res = adaptive_design("default", budget, 2, ho, tmp_path / "ad", quick=True, workers=2,
                           log=lambda m: None)

@@ -351,7 +351,8 @@ def test_datasets_resume_refuses_another_design(tmp_path):
 def test_datasets_unreachable_scheduler_leaves_nothing(tmp_path):
     port = free_port()
     p = run_dray("dataset", "build", "--spec", SMALL, "--out", str(tmp_path / "o"),
-                 "--scheduler", f"tcp://127.0.0.1:{port}", timeout=120)
+                 "--scheduler", f"tcp://127.0.0.1:{port}", timeout=120,
+                 env={"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
     assert p.returncode == 1 and "Traceback" not in p.stderr
     assert "cannot reach the Dask scheduler" in p.stderr
     assert not (tmp_path / "o").exists()
