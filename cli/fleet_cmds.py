@@ -42,8 +42,12 @@ def fleet_cmd(
                                                             "library truck or truck file; "
                                                             "slower: minutes for a fleet "
                                                             "year).")] = False,
-    out: Annotated[Path | None, typer.Option(help="Write trips.parquet, monthly tables, plots "
-                                                  "and summary here.")] = None,
+    out: Annotated[Path | None, typer.Option(help="Write trips.parquet (a Parquet dataset, one "
+                                                  "part per chunk of trucks), monthly tables, "
+                                                  "plots and summary here.")] = None,
+    no_trips: Annotated[bool, typer.Option("--no-trips", help="With --out: the tables, plots "
+                                                             "and summary only, no trip "
+                                                             "rows.")] = False,
     strict: Annotated[bool, typer.Option(help="Refuse a truck file setting values the surrogate "
                                               "does not see, and trips outside the model's "
                                               "training ranges.")] = False,
@@ -81,10 +85,15 @@ def fleet_cmd(
                      price_l=price_l, charger_efficiency=charger_efficiency, routes=routes,
                      seed=seed)
     def progress(done: int, total: int) -> None:
-        print(f"dray: {done:,}/{total:,} trips simulated", file=sys.stderr)
+        what = "trips simulated" if physics else "trucks"
+        if physics or done < total:
+            print(f"dray: {done:,}/{total:,} {what}", file=sys.stderr)
 
-    res = run_fleet(spec, model=model, physics=physics, progress=progress if physics else None,
-                    strict=strict)
+    # the year runs in chunks of trucks in flat memory: trips go to --out as they are made
+    # (or nowhere), the tables and a sample for --check are built on the way
+    trips_dir = out / "trips.parquet" if out is not None and not no_trips else None
+    res = run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
+                    trips_dir=trips_dir, keep_trips=False, sample=check)
     el = time.perf_counter() - t0
     chk = check_against_physics(res, check) if check > 0 else None
     s = summarize(res, chk)

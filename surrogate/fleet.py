@@ -68,7 +68,10 @@ class FleetSpec:
               if self.powertrain == "electric" else {})
         return make_vehicle(self.truck, config=self.config, payload_kg=payload_kg, **kw)
 
-    def validate(self) -> None:
+    def validate(self, in_memory: bool = True) -> None:
+        """Check every value; ``in_memory``: the year's trips are to be held in memory (at most
+        :data:`MAX_TRIPS`; a run writing its trips to disk, or keeping only its tables, runs
+        in chunks of flat memory at any size)."""
         Port.check(self.port, DrayUsageError)
         self.powertrain  # noqa: B018  (a library truck or truck file: loads and checks it)
         check_range("--trucks", self.trucks, 1, 10_000, error=DrayUsageError)
@@ -87,13 +90,13 @@ class FleetSpec:
             raise DrayUsageError("--battery-kwh applies to battery-electric trucks only")
         parse_payload_dist(self.payload_dist)
         trips = expected_trips(self)
-        if trips > MAX_TRIPS:
+        if in_memory and trips > MAX_TRIPS:
             raise DrayUsageError(f"--trucks {self.trucks} x --annual-miles {self.annual_miles:g} "
                                  f"is about {trips:,.0f} trips a year; at most {MAX_TRIPS:,} "
-                                 "(fewer trucks or miles, or several runs)")
+                                 "held in memory (dray fleet runs any size in chunks)")
 
 
-MAX_TRIPS = 1_000_000  # trips of one fleet year (the itineraries are held in memory)
+MAX_TRIPS = 1_000_000  # trips of a fleet year held in memory (run_fleet's keep_trips)
 
 
 def expected_trips(spec: FleetSpec) -> float:
@@ -178,28 +181,61 @@ def _pool(port_name: str, n: int, lo: float, hi: float, seed: int):
     return port, out
 
 
-def itineraries(spec: FleetSpec) -> pd.DataFrame:
-    """One row per trip: truck, month, day, route index, direction, distance, payload."""
-    port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
-    draw = parse_payload_dist(spec.payload_dist)
-    rng = np.random.default_rng([spec.seed, 77])
-    lengths = np.array([b["outbound"][1]["route_distance_km"] for _, b in pool])
+def _year_days() -> int:
+    return 366 if calendar.isleap(YEAR) else 365
+
+
+def truck_itinerary(spec: FleetSpec, truck: int, lengths: np.ndarray, draw) -> dict:
+    """The year of truck ``truck`` (1-based) as columns: its own random stream (seed, truck),
+    so a truck's trips are the same whichever trucks are drawn with it (a fleet runs in chunks
+    of trucks, locally or on a cluster, and gives the same trips).
+
+    Each month draws round trips (out on a road of the pool, chosen uniformly, and back the
+    same day) until the month's share of the annual distance is reached, the round trip that
+    crosses it counted whole; a round trip's day is where the month's distance stands when it
+    starts.  Payloads are drawn last, one per trip."""
+    rng = np.random.default_rng([spec.seed, 77, truck])
     annual_km = spec.annual_miles * KM_PER_MILE
-    rows = []
-    for truck in range(spec.trucks):
-        for month in spec.months:
-            days = calendar.monthrange(YEAR, month)[1]
-            target = annual_km * days / (366 if calendar.isleap(YEAR) else 365)
-            km = 0.0
-            while km < target:
-                i = int(rng.integers(len(pool)))
-                day = min(days, 1 + int(km / target * days))
-                for direction in Direction:
-                    rows.append((truck + 1, month, day, i, direction, lengths[i]))
-                km += 2.0 * lengths[i]
-    df = pd.DataFrame(rows, columns=["truck", "month", "day", "route", "direction",
-                                     "distance_km"])
-    df["payload_kg"] = draw(rng, len(df))
+    two = 2.0 * lengths
+    block = max(8, int(annual_km / 12.0 / float(two.mean())) + 8)
+    months, days_, routes = [], [], []
+    for month in spec.months:
+        days = calendar.monthrange(YEAR, month)[1]
+        target = annual_km * days / _year_days()
+        idx = rng.integers(len(lengths), size=block)
+        cum = np.cumsum(two[idx])
+        while cum[-1] < target:  # draw on until the month's distance is passed
+            more = rng.integers(len(lengths), size=block)
+            idx = np.concatenate([idx, more])
+            cum = np.concatenate([cum, cum[-1] + np.cumsum(two[more])])
+        n = int(np.searchsorted(cum, target, side="left")) + 1
+        before = cum[:n] - two[idx[:n]]
+        day = np.minimum(days, 1 + (before / target * days).astype(np.int64))
+        months.append(np.full(n, month))
+        days_.append(day)
+        routes.append(idx[:n])
+    month = np.repeat(np.concatenate(months), 2)  # outbound, then the same road inbound
+    route = np.repeat(np.concatenate(routes), 2)
+    return {"truck": np.full(route.size, truck), "month": month,
+            "day": np.repeat(np.concatenate(days_), 2), "route": route,
+            "inbound": np.tile([False, True], route.size // 2),
+            "payload_kg": draw(rng, route.size)}
+
+
+def itineraries(spec: FleetSpec, trucks: range | None = None) -> pd.DataFrame:
+    """One row per trip: truck, month, day, route index, direction, distance, payload (every
+    truck of the fleet, or those of ``trucks``, 1-based)."""
+    _port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+    draw = parse_payload_dist(spec.payload_dist)
+    lengths = np.array([b["outbound"][1]["route_distance_km"] for _, b in pool])
+    cols = [truck_itinerary(spec, t, lengths, draw)
+            for t in (trucks if trucks is not None else range(1, spec.trucks + 1))]
+    cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
+    direction = np.where(cat.pop("inbound"), Direction.inbound.value, Direction.outbound.value)
+    df = pd.DataFrame({"truck": cat["truck"], "month": cat["month"], "day": cat["day"],
+                       "route": cat["route"], "direction": direction,
+                       "distance_km": lengths[cat["route"]]})
+    df["payload_kg"] = cat["payload_kg"]
     return df
 
 
@@ -213,38 +249,77 @@ def _vehicle_limits(spec: FleetSpec):
     return empty, gross_mass_limit_kg(spec.powertrain) - empty.gross_mass_kg
 
 
-def trip_features(spec: FleetSpec, trips: pd.DataFrame, empty, top_kg: float) -> pd.DataFrame:
-    """Feature rows of every trip (route statistics per route, weather per route-month-day);
-    ``empty`` is the unladen vehicle, payloads are clipped to ``top_kg``."""
-    from dray.datasets.summary import weather_summary
-    from dray.datasets.weather import month_weather_grids
+_DIRS = tuple(d.value for d in Direction)
 
+
+class _DayWeather:
+    """The weather statistics of the days driven on each road, direction and month, computed
+    once per process as chunks of trips need them (a day's row is the same whichever days are
+    computed with it)."""
+
+    def __init__(self, spec: FleetSpec):
+        self.spec = spec
+        self.index = np.full(spec.routes * len(_DIRS) * 13 * 32, -1, dtype=np.int64)
+        self.columns: dict[str, list[np.ndarray]] = {}
+        self.rows = 0
+
+    def code(self, route, direction_i, month, day):
+        return ((route * len(_DIRS) + direction_i) * 13 + month) * 32 + day
+
+    def table(self, trips: pd.DataFrame) -> dict[str, np.ndarray]:
+        from dray.datasets.summary import weather_summary
+        from dray.datasets.weather import month_weather_grids
+
+        spec = self.spec
+        port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+        d_i = (trips["direction"].to_numpy() == _DIRS[1]).astype(np.int64)
+        code = self.code(trips["route"].to_numpy(np.int64), d_i,
+                         trips["month"].to_numpy(np.int64), trips["day"].to_numpy(np.int64))
+        missing = np.unique(code[self.index[code] < 0])
+        if missing.size:
+            day = missing % 32
+            month = (missing // 32) % 13
+            rd = missing // (32 * 13)
+            for key in np.unique(rd * 13 + month):
+                sel = (rd * 13 + month) == key
+                r_i, dir_i, m = int(key // 13 // len(_DIRS)), int(key // 13 % len(_DIRS)), \
+                    int(key % 13)
+                direction = _DIRS[dir_i]
+                r, _, places = pool[r_i][1][direction]
+                days = [int(d) for d in day[sel]]
+                grids = month_weather_grids(port, r, direction, m, spec.seed, r_i, places,
+                                            days=[d - 1 for d in days])
+                w = weather_summary(r, grids)
+                for k, v in w.items():
+                    self.columns.setdefault(k, []).append(np.asarray(v, float))
+                self.index[missing[sel]] = self.rows + np.arange(len(days))
+                self.rows += len(days)
+            self.columns = {k: [np.concatenate(v)] for k, v in self.columns.items()}
+        at = self.index[code]
+        return {k: v[0][at] for k, v in self.columns.items()}
+
+
+def trip_features(spec: FleetSpec, trips: pd.DataFrame, empty, top_kg: float,
+                  weather: _DayWeather | None = None) -> pd.DataFrame:
+    """Feature rows of every trip (route statistics per road and direction, weather per road,
+    direction, month and day), by columns; ``empty`` is the unladen vehicle, payloads are
+    clipped to ``top_kg`` (in ``trips`` too)."""
     from .features import from_stats, vehicle_stats
 
-    port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
-    vehicle = vehicle_stats(empty)
-    stats = []
-    # the weather of the days driven on each road and month (each day's row is the same
-    # whichever days are computed with it)
-    driven = trips.groupby(["route", "direction", "month"], sort=False)["day"].unique()
-    wx: dict[tuple, tuple[dict, dict]] = {}
-    for (r_i, direction, month), days in driven.items():
-        r, _, places = pool[r_i][1][direction]
-        order = sorted(int(d) for d in days)
-        grids = month_weather_grids(port, r, direction, int(month), spec.seed, r_i, places,
-                                    days=[d - 1 for d in order])
-        wx[(r_i, direction, month)] = (weather_summary(r, grids),
-                                       {d: j for j, d in enumerate(order)})
+    _port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
+    road = pd.DataFrame([pool[i][1][d][1] for i in range(len(pool)) for d in _DIRS])
+    d_i = (trips["direction"].to_numpy() == _DIRS[1]).astype(np.int64)
+    at = trips["route"].to_numpy(np.int64) * len(_DIRS) + d_i
+    cols: dict[str, object] = {k: road[k].to_numpy()[at] for k in road.columns}
+    cols.update((weather or _DayWeather(spec)).table(trips))
+    cols.update(vehicle_stats(empty))
     payload = trips["payload_kg"].to_numpy(float).clip(0.0, top_kg)
     trips["payload_kg"] = payload
-    for t, p in zip(trips.itertuples(index=False), payload, strict=True):
-        st = dict(pool[t.route][1][t.direction][1])
-        w, at = wx[(t.route, t.direction, t.month)]
-        j = at[int(t.day)]
-        st.update({k: float(v[j]) for k, v in w.items()})
-        st.update(vehicle, gross_mass_kg=empty.gross_mass_kg + p)
-        stats.append(st)
-    return from_stats(pd.DataFrame(stats), spec.powertrain)
+    cols["gross_mass_kg"] = empty.gross_mass_kg + payload
+    n = len(trips)
+    frame = pd.DataFrame({k: (v if isinstance(v, np.ndarray) else np.full(n, v))
+                          for k, v in cols.items()})
+    return from_stats(frame, spec.powertrain)
 
 
 PHYSICS_CHUNK = 256  # trips simulated per batch call (bounds the batch's weather grids)
@@ -277,10 +352,84 @@ def _simulated(spec: FleetSpec, trips: pd.DataFrame, progress=None) -> tuple[np.
     return energy, temp
 
 
+CHUNK_TRIPS = 200_000  # trips of one chunk of trucks (bounds the memory of any fleet size)
+
+
+def _chunks(spec: FleetSpec) -> list[range]:
+    """The fleet's trucks in chunks of about :data:`CHUNK_TRIPS` trips (fixed by the spec)."""
+    per_truck = max(1.0, expected_trips(spec) / spec.trucks)
+    size = max(1, int(CHUNK_TRIPS / per_truck))
+    return [range(a, min(a + size, spec.trucks + 1)) for a in range(1, spec.trucks + 1, size)]
+
+
+def _energy(spec, trips, predictor, empty, top_kg, weather, strict, physics, progress):
+    """Energy, interval, mean temperature and range flag of a chunk's trips (in ``trips``)."""
+    if physics:
+        trips["payload_kg"] = trips["payload_kg"].to_numpy(float).clip(0.0, top_kg)
+        energy, temp = _simulated(spec, trips, progress)
+        trips["temp_mean_c"] = temp
+        trips["energy"] = energy
+        trips["interval_low"] = trips["interval_high"] = energy  # no model: no interval
+        trips["in_training_range"] = True
+        return
+    X = trip_features(spec, trips, empty, top_kg, weather)
+    res = predictor.predict(X, strict=strict)
+    trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
+    trips["energy"] = res["energy"].to_numpy()
+    trips["interval_low"] = res["interval_low"].to_numpy()
+    trips["interval_high"] = res["interval_high"].to_numpy()
+    trips["in_training_range"] = predictor.in_range(X)
+
+
+def _by_truck(spec: FleetSpec, trips: pd.DataFrame, usable: float) -> pd.DataFrame:
+    """Per truck and month: trips, km, energy, cost, payload x km, trips not covered on one
+    charge, mean temperature and the days needing a charge (complete for a chunk's trucks)."""
+    trips["payload_km"] = trips["payload_kg"] * trips["distance_km"]
+    g = trips.groupby(["truck", "month"])
+    by_truck = g.agg(trips=("energy", "size"), km=("distance_km", "sum"),
+                     energy=("energy", "sum"), cost=("cost", "sum"),
+                     payload_kg_km=("payload_km", "sum"),
+                     trips_not_covered=("covered_on_one_charge", lambda s: int((~s).sum())),
+                     mean_temp_c=("temp_mean_c", "mean")).reset_index()
+    del trips["payload_km"]
+    days = trips.groupby(["truck", "month", "day"])["energy"].sum().reset_index()
+    days["covered"] = days["energy"] <= usable if spec.powertrain == "electric" else True
+    by_truck = by_truck.merge(days.groupby(["truck", "month"])["covered"]
+                              .agg(lambda s: int((~s).sum())).rename("days_needing_charge")
+                              .reset_index(), on=["truck", "month"])
+    by_truck["per_100km"] = by_truck["energy"] / by_truck["km"] * 100.0
+    return by_truck
+
+
+def _fleet_table(by_truck: pd.DataFrame) -> pd.DataFrame:
+    m = by_truck.groupby("month")
+    fleet = m.agg(trucks=("truck", "nunique"), trips=("trips", "sum"), km=("km", "sum"),
+                  energy=("energy", "sum"), cost=("cost", "sum"),
+                  trips_not_covered=("trips_not_covered", "sum"),
+                  days_needing_charge=("days_needing_charge", "sum"),
+                  mean_temp_c=("mean_temp_c", "mean")).reset_index()
+    fleet["per_100km"] = fleet["energy"] / fleet["km"] * 100.0
+    for q, name in ((0.1, "truck_energy_p10"), (0.5, "truck_energy_p50"),
+                    (0.9, "truck_energy_p90")):
+        fleet[name] = m["energy"].quantile(q).to_numpy()
+    fleet["truck_cost_p50"] = m["cost"].quantile(0.5).to_numpy()
+    return fleet
+
+
 def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str | None = None,
-              physics: bool = False, progress=None, strict: bool = False):
+              physics: bool = False, progress=None, strict: bool = False,
+              trips_dir: str | Path | None = None, keep_trips: bool = True,
+              sample: int = 0, sample_seed: int = 1):
     """Itineraries -> energy per trip (the surrogate, or with ``physics`` the full simulator
     for every trip) -> monthly tables.  Returns a dict of frames.
+
+    The year runs in chunks of trucks (:func:`_chunks`, about :data:`CHUNK_TRIPS` trips each),
+    so memory stays flat whatever the fleet's size: each chunk's trips are written to
+    ``trips_dir`` (one Parquet part per chunk, a dataset ``pandas.read_parquet`` reads whole)
+    and kept in the result's ``trips`` only with ``keep_trips`` (then at most
+    :data:`MAX_TRIPS` trips); the tables per truck and month, the totals and a uniform sample
+    of ``sample`` trips (for :func:`check_against_physics`) are built as the chunks pass.
+    ``progress(trucks_done, trucks)`` is called after each chunk.
 
     The surrogate's truck is checked as every surrogate answer's
     (:func:`dray.surrogate.predict.model_truck`): a truck file setting values the surrogate
@@ -296,7 +445,7 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     if physics and strict:
         raise DrayUsageError("--strict refuses what the surrogate does not see; with --physics "
                              "every trip is simulated")
-    spec.validate()
+    spec.validate(in_memory=keep_trips)
     notes: list[str] = []
     if not physics:
         from .predict import model_truck
@@ -306,71 +455,71 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
         notes = [str(w) for w in caught]
         for msg in notes:  # shown to the caller (dray fleet, tco export --duty) as well
             warnings.warn(msg, DrayWarning, stacklevel=2)
-    trips = itineraries(spec)
     empty, top_kg = _vehicle_limits(spec)
-    if physics:
-        predictor = None
-        trips["payload_kg"] = trips["payload_kg"].to_numpy(float).clip(0.0, top_kg)
-        energy, temp = _simulated(spec, trips, progress)
-        unit = "kWh" if spec.powertrain == "electric" else "L"
-        trips["temp_mean_c"] = temp
-        trips["energy"] = energy
-        trips["interval_low"] = trips["interval_high"] = energy  # no model: no interval
-        trips["in_training_range"] = True
-    else:
-        predictor = load_model(model, spec.powertrain, model_name)
-        X = trip_features(spec, trips, empty, top_kg)
-        res = predictor.predict(X, strict=strict)
-        unit = predictor.card["trip_unit"]
-        trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
-        trips["energy"] = res["energy"].to_numpy()
-        trips["interval_low"] = res["interval_low"].to_numpy()
-        trips["interval_high"] = res["interval_high"].to_numpy()
-        trips["in_training_range"] = predictor.in_range(X)
-    if spec.powertrain == "electric":
-        usable = empty.battery_kwh * (spec.soc0 - spec.reserve_soc)
-        trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
-        trips["covered_on_one_charge"] = trips["energy"] <= usable
-    else:
-        usable = math.nan
-        trips["cost"] = trips["energy"] * spec.price_l
-        trips["covered_on_one_charge"] = True
-    g = trips.groupby(["truck", "month"])
-    by_truck = g.agg(trips=("energy", "size"), km=("distance_km", "sum"),
-                     energy=("energy", "sum"), cost=("cost", "sum"),
-                     trips_not_covered=("covered_on_one_charge", lambda s: int((~s).sum())),
-                     mean_temp_c=("temp_mean_c", "mean")).reset_index()
-    days = trips.groupby(["truck", "month", "day"])["energy"].sum().reset_index()
-    days["covered"] = days["energy"] <= usable if spec.powertrain == "electric" else True
-    by_truck = by_truck.merge(days.groupby(["truck", "month"])["covered"]
-                              .agg(lambda s: int((~s).sum())).rename("days_needing_charge")
-                              .reset_index(), on=["truck", "month"])
-    by_truck["per_100km"] = by_truck["energy"] / by_truck["km"] * 100.0
-    m = by_truck.groupby("month")
-    fleet = m.agg(trucks=("truck", "nunique"), trips=("trips", "sum"), km=("km", "sum"),
-                  energy=("energy", "sum"), cost=("cost", "sum"),
-                  trips_not_covered=("trips_not_covered", "sum"),
-                  days_needing_charge=("days_needing_charge", "sum"),
-                  mean_temp_c=("mean_temp_c", "mean")).reset_index()
-    fleet["per_100km"] = fleet["energy"] / fleet["km"] * 100.0
-    for q, name in ((0.1, "truck_energy_p10"), (0.5, "truck_energy_p50"),
-                    (0.9, "truck_energy_p90")):
-        fleet[name] = m["energy"].quantile(q).to_numpy()
-    fleet["truck_cost_p50"] = m["cost"].quantile(0.5).to_numpy()
+    predictor = None if physics else load_model(model, spec.powertrain, model_name)
+    unit = ("kWh" if spec.powertrain == "electric" else "L") if physics \
+        else predictor.card["trip_unit"]
+    elec = spec.powertrain == "electric"
+    usable = empty.battery_kwh * (spec.soc0 - spec.reserve_soc) if elec else math.nan
+    weather = _DayWeather(spec)
+    if trips_dir is not None:
+        Path(trips_dir).mkdir(parents=True, exist_ok=True)
+    kept, tables, picked = [], [], []
+    totals = {"trips": 0, "km": 0.0, "energy": 0.0, "cost": 0.0, "outside_range": 0,
+              "not_covered": 0}
+    for k, trucks in enumerate(_chunks(spec)):
+        trips = itineraries(spec, trucks)
+        _energy(spec, trips, predictor, empty, top_kg, weather, strict, physics,
+                progress if physics else None)
+        if elec:
+            trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
+            trips["covered_on_one_charge"] = trips["energy"] <= usable
+        else:
+            trips["cost"] = trips["energy"] * spec.price_l
+            trips["covered_on_one_charge"] = True
+        tables.append(_by_truck(spec, trips, usable))
+        totals["trips"] += len(trips)
+        totals["km"] += float(trips["distance_km"].sum())
+        totals["energy"] += float(trips["energy"].sum())
+        totals["cost"] += float(trips["cost"].sum())
+        totals["outside_range"] += int((~trips["in_training_range"]).sum())
+        totals["not_covered"] += int((~trips["covered_on_one_charge"]).sum())
+        if sample > 0:  # the trips of smallest keys: a uniform sample whatever the chunking
+            key = np.concatenate([np.random.default_rng([sample_seed, 99, t]).random(c)
+                                  for t, c in trips.groupby("truck", sort=True).size().items()])
+            picked.append(trips.assign(_key=key).nsmallest(sample, "_key"))
+            picked = [pd.concat(picked).nsmallest(sample, "_key")]
+        if trips_dir is not None:
+            part = Path(trips_dir) / f"part-{k:05d}.parquet"
+            atomic_write(part, lambda p, t=trips: t.to_parquet(p, index=False))
+        if keep_trips:
+            kept.append(trips)
+        if progress is not None and not physics:
+            progress(trucks.stop - 1, spec.trucks)
+    by_truck = pd.concat(tables, ignore_index=True)
+    sampled = (picked[0].sort_values("_key").drop(columns="_key").reset_index(drop=True)
+               if picked else None)
     return {"spec": spec, "predictor": predictor, "unit": unit, "usable_kwh": usable,
-            "trips": trips, "by_truck": by_truck, "fleet": fleet, "warnings": notes}
+            "trips": pd.concat(kept, ignore_index=True) if keep_trips else None,
+            "sample": sampled, "totals": totals,
+            "by_truck": by_truck, "fleet": _fleet_table(by_truck), "warnings": notes}
 
 
 def check_against_physics(result: dict, n: int, seed: int = 1) -> pd.DataFrame:
     """Simulate ``n`` sampled trips of the fleet with the full simulator (same route, day
-    weather, payload) beside the surrogate's prediction."""
+    weather, payload) beside the surrogate's prediction: the run's own uniform sample
+    (``run_fleet(..., sample=n)``) or, with its trips kept, ``n`` drawn from them."""
     from dray.datasets.weather import any_day
     from dray.physics import Settings, simulate_batch
 
     spec: FleetSpec = result["spec"]
-    trips = result["trips"]
     port, pool = _pool(spec.port, spec.routes, *spec.distance_km, spec.seed)
-    sample = trips.sample(n=min(n, len(trips)), random_state=seed)
+    if result.get("sample") is not None and len(result["sample"]) >= min(n, result["totals"]
+                                                                         ["trips"]):
+        sample = result["sample"].head(n)
+    else:
+        trips = result["trips"]
+        sample = trips.sample(n=min(n, len(trips)), random_state=seed)
     cases = []
     for t in sample.itertuples(index=False):
         r, _, places = pool[t.route][1][t.direction]
@@ -421,15 +570,19 @@ def monthly_figure(result: dict):
 
 
 def write_outputs(result: dict, out: Path, check: pd.DataFrame | None = None) -> list[Path]:
-    """trips.parquet, monthly_by_truck.csv, fleet_monthly.csv, summary.md/json, plots."""
+    """trips.parquet (unless the run wrote its trips there already, or kept none),
+    monthly_by_truck.csv, fleet_monthly.csv, summary.md/json, plots."""
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
     files = []
     trips = result["trips"]
     f = out / "trips.parquet"
-    atomic_write(f, lambda p: trips.to_parquet(p, index=False))
-    files.append(f)
+    if f.is_dir():
+        files.append(f)  # written chunk by chunk (run_fleet's trips_dir)
+    elif trips is not None:
+        atomic_write(f, lambda p: trips.to_parquet(p, index=False))
+        files.append(f)
     for name in ("by_truck", "fleet"):
         f = out / ("monthly_by_truck.csv" if name == "by_truck" else "fleet_monthly.csv")
         atomic_write(f, lambda p, t=result[name]: t.to_csv(p, index=False, float_format="%.6g"))
@@ -455,7 +608,7 @@ def write_outputs(result: dict, out: Path, check: pd.DataFrame | None = None) ->
 
 def summarize(result: dict, check: pd.DataFrame | None = None) -> dict:
     spec: FleetSpec = result["spec"]
-    trips, fleet = result["trips"], result["fleet"]
+    tot, fleet = result["totals"], result["fleet"]
     pred = result["predictor"]
     card = pred.card if pred is not None else None
     year_truck = result["by_truck"].groupby("truck")[["energy", "cost", "km"]].sum()
@@ -464,14 +617,13 @@ def summarize(result: dict, check: pd.DataFrame | None = None) -> dict:
          "unit": result["unit"],
          "model_holdout_mape_pct": card["metrics"].get("holdout", {}).get("mape") if card
          else None,
-         "trips": len(trips), "km": float(trips["distance_km"].sum()),
-         "energy": float(trips["energy"].sum()), "cost": float(trips["cost"].sum()),
-         "per_100km": float(trips["energy"].sum() / trips["distance_km"].sum() * 100.0),
+         "trips": tot["trips"], "km": tot["km"], "energy": tot["energy"], "cost": tot["cost"],
+         "per_100km": tot["energy"] / tot["km"] * 100.0,
          "energy_per_truck_year_p10_p50_p90": [float(year_truck["energy"].quantile(q))
                                                for q in (0.1, 0.5, 0.9)],
          "cost_per_truck_year_p50": float(year_truck["cost"].median()),
-         "trips_outside_training_range": int((~trips["in_training_range"]).sum()),
-         "trips_not_covered_on_one_charge": int((~trips["covered_on_one_charge"]).sum()),
+         "trips_outside_training_range": tot["outside_range"],
+         "trips_not_covered_on_one_charge": tot["not_covered"],
          "days_needing_a_charge": int(fleet["days_needing_charge"].sum()),
          "usable_kwh_per_charge": None if math.isnan(result["usable_kwh"])
          else float(result["usable_kwh"]),

@@ -139,7 +139,8 @@ def test_fleet_cli_writes_tables_and_plots(tmp_path):
                  "--truck", "diesel", "--price-l", "1.1", "--out", str(out), "--check", "3")
     assert r.returncode == 0, r.stderr
     assert "| month |" in r.stdout and "Full simulator on 3 sampled trips" in r.stdout
-    for f in ("trips.parquet", "monthly_by_truck.csv", "fleet_monthly.csv", "fleet_monthly.png",
+    assert (out / "trips.parquet").is_dir()  # a Parquet dataset, a part per chunk of trucks
+    for f in ("monthly_by_truck.csv", "fleet_monthly.csv", "fleet_monthly.png",
               "summary.json", "summary.md", "physics_check.csv"):
         assert (out / f).is_file(), f
     s = json.loads((out / "summary.json").read_text())
@@ -149,6 +150,48 @@ def test_fleet_cli_writes_tables_and_plots(tmp_path):
     fleet = pd.read_csv(out / "fleet_monthly.csv")
     assert list(fleet.month) == list(range(1, 13))
     assert np.isclose(fleet.energy.sum(), trips.energy.sum(), rtol=1e-5)
+
+
+def test_a_fleet_in_chunks_of_trucks_is_the_fleet_in_one(monkeypatch, tmp_path):
+    """The year runs in chunks of trucks (flat memory at any fleet size): each truck draws
+    from its own stream, so four chunks of one truck give the trips, tables and totals of one
+    chunk of four; trips written chunk by chunk read back as the trips kept."""
+    import dray.surrogate.fleet as fl
+
+    spec = FleetSpec(port="houston", trucks=4, annual_miles=30_000, seed=4, months=(1, 7))
+    one = run_fleet(spec)
+    monkeypatch.setattr(fl, "CHUNK_TRIPS", 1)
+    assert [list(c) for c in fl._chunks(spec)] == [[1], [2], [3], [4]]
+    four = run_fleet(spec, trips_dir=tmp_path / "trips", keep_trips=False, sample=50)
+    assert four["trips"] is None
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "trips"), one["trips"])
+    assert len(list((tmp_path / "trips").glob("part-*.parquet"))) == 4
+    pd.testing.assert_frame_equal(four["by_truck"], one["by_truck"])
+    pd.testing.assert_frame_equal(four["fleet"], one["fleet"])
+    assert four["totals"]["trips"] == len(one["trips"])
+    assert four["totals"]["energy"] == pytest.approx(one["trips"].energy.sum(), rel=1e-12)
+    # the sample: 50 distinct trips of the year, whatever the chunking
+    s1 = run_fleet(spec, sample=50)["sample"]
+    pd.testing.assert_frame_equal(four["sample"], s1)
+    assert len(s1) == 50 and not s1.duplicated().any()
+    assert s1.merge(one["trips"]).shape[0] == 50
+    # a truck's year is its own: truck 3 of a fleet of four is truck 3 of a fleet of three
+    three = itineraries(FleetSpec(port="houston", trucks=3, annual_miles=30_000, seed=4,
+                                  months=(1, 7)))
+    mine = one["trips"][one["trips"].truck == 3][three.columns].reset_index(drop=True)
+    pd.testing.assert_frame_equal(three[three.truck == 3].reset_index(drop=True), mine)
+
+
+def test_fleet_cli_without_trips_writes_the_tables_only(tmp_path):
+    out = tmp_path / "fleet"
+    r = run_dray("fleet", "--port", "savannah", "--trucks", "2", "--annual-miles", "20000",
+                 "--out", str(out), "--no-trips")
+    assert r.returncode == 0, r.stderr
+    assert not (out / "trips.parquet").exists()
+    s = json.loads((out / "summary.json").read_text())
+    bt = pd.read_csv(out / "monthly_by_truck.csv")
+    assert s["trips"] == bt.trips.sum() > 0
+    assert s["energy"] == pytest.approx(bt.energy.sum(), rel=1e-5)
 
 
 @pytest.mark.parametrize("args, match", [
@@ -193,9 +236,10 @@ def test_fleet_size_is_checked_up_front():
     from dray.surrogate.fleet import MAX_TRIPS
 
     with pytest.raises(DrayUsageError, match=r"about 18,[5-7]\d\d,\d{3} trips a year; at most "
-                                             r"1,000,000"):
+                                             r"1,000,000 held in memory"):
         FleetSpec(trucks=10_000).validate()
     FleetSpec(trucks=100).validate()
+    FleetSpec(trucks=10_000).validate(in_memory=False)  # dray fleet runs it in chunks
     assert MAX_TRIPS == 1_000_000
 
 
