@@ -212,7 +212,7 @@ class Envelope:
     def d2(self, m: np.ndarray) -> np.ndarray:
         """Squared Mahalanobis distance of each row of ``m`` (features in contract order)."""
         z = (np.atleast_2d(m) - self.mean) / self.scale
-        return np.einsum("ij,jk,ik->i", z, self.precision, z)
+        return np.einsum("ij,ij->i", z @ self.precision, z)  # the product by BLAS
 
     def message(self, d2: float) -> str:
         return (f"the trip lies outside the training envelope: its features combine as no "

@@ -384,19 +384,20 @@ def _energy(spec, trips, predictor, empty, top_kg, weather, strict, physics, pro
 def _by_truck(spec: FleetSpec, trips: pd.DataFrame, usable: float) -> pd.DataFrame:
     """Per truck and month: trips, km, energy, cost, payload x km, trips not covered on one
     charge, mean temperature and the days needing a charge (complete for a chunk's trucks)."""
-    trips["payload_km"] = trips["payload_kg"] * trips["distance_km"]
-    g = trips.groupby(["truck", "month"])
-    by_truck = g.agg(trips=("energy", "size"), km=("distance_km", "sum"),
-                     energy=("energy", "sum"), cost=("cost", "sum"),
-                     payload_kg_km=("payload_km", "sum"),
-                     trips_not_covered=("covered_on_one_charge", lambda s: int((~s).sum())),
-                     mean_temp_c=("temp_mean_c", "mean")).reset_index()
-    del trips["payload_km"]
-    days = trips.groupby(["truck", "month", "day"])["energy"].sum().reset_index()
-    days["covered"] = days["energy"] <= usable if spec.powertrain == "electric" else True
-    by_truck = by_truck.merge(days.groupby(["truck", "month"])["covered"]
-                              .agg(lambda s: int((~s).sum())).rename("days_needing_charge")
-                              .reset_index(), on=["truck", "month"])
+    t = trips[["truck", "month", "day", "distance_km", "energy", "cost", "temp_mean_c"]].assign(
+        payload_km=trips["payload_kg"] * trips["distance_km"],
+        not_covered=(~trips["covered_on_one_charge"]).astype(np.int64))
+    by_truck = t.groupby(["truck", "month"]).agg(
+        trips=("energy", "size"), km=("distance_km", "sum"), energy=("energy", "sum"),
+        cost=("cost", "sum"), payload_kg_km=("payload_km", "sum"),
+        trips_not_covered=("not_covered", "sum"), mean_temp_c=("temp_mean_c", "mean")
+    ).reset_index()
+    days = t.groupby(["truck", "month", "day"])["energy"].sum().reset_index()
+    days["needs_charge"] = (days["energy"] > usable).astype(np.int64) \
+        if spec.powertrain == "electric" else 0
+    by_truck = by_truck.merge(days.groupby(["truck", "month"])["needs_charge"].sum()
+                              .rename("days_needing_charge").reset_index(),
+                              on=["truck", "month"])
     by_truck["per_100km"] = by_truck["energy"] / by_truck["km"] * 100.0
     return by_truck
 
