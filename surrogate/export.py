@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
@@ -250,6 +251,9 @@ def envelope_widening(env: Envelope | None, m: np.ndarray) -> tuple[np.ndarray, 
     return np.sqrt(np.maximum(d2 / env.threshold_d2, 1.0)), d2
 
 
+THREADED_ROWS = 50_000  # rows per thread beyond which a batch is predicted on several threads
+
+
 @dataclass
 class Predictor:
     """A loaded, verified surrogate model: features -> energy per 100 km, trip energy, interval."""
@@ -313,7 +317,19 @@ class Predictor:
 
     def predict_per_100km(self, X: pd.DataFrame | dict) -> np.ndarray:
         Xa = self._matrix(X)
-        out = self.session.run(None, {"features": Xa})[0].reshape(-1)
+        n = len(Xa)
+        threads = min(os.cpu_count() or 1, n // THREADED_ROWS)
+        if threads < 2:
+            out = self.session.run(None, {"features": Xa})[0].reshape(-1)
+        else:  # a session runs on one thread; big batches in slices side by side (no GIL)
+            from concurrent.futures import ThreadPoolExecutor
+
+            edges = np.linspace(0, n, threads + 1).astype(int)
+            with ThreadPoolExecutor(threads) as pool:
+                parts = pool.map(lambda ab: self.session.run(None, {"features": Xa[ab[0]:ab[1]]}
+                                                             )[0].reshape(-1),
+                                 zip(edges[:-1], edges[1:], strict=True))
+                out = np.concatenate(list(parts))
         return np.exp(out.astype(np.float64))
 
     def predict_per_100km_rowwise(self, X: pd.DataFrame | dict) -> np.ndarray:
