@@ -76,6 +76,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_predict.py
 	$(PY) benchmarks/bench_serve.py
 	$(PY) benchmarks/bench_startup.py
+	$(PY) benchmarks/bench_fleet.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache

@@ -48,6 +48,9 @@ def fleet_cmd(
     no_trips: Annotated[bool, typer.Option("--no-trips", help="With --out: the tables, plots "
                                                              "and summary only, no trip "
                                                              "rows.")] = False,
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT "
+                                                      "(runs the chunks of trucks on that "
+                                                      "cluster).")] = None,
     strict: Annotated[bool, typer.Option(help="Refuse a truck file setting values the surrogate "
                                               "does not see, and trips outside the model's "
                                               "training ranges.")] = False,
@@ -93,7 +96,7 @@ def fleet_cmd(
     # (or nowhere), the tables and a sample for --check are built on the way
     trips_dir = out / "trips.parquet" if out is not None and not no_trips else None
     res = run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
-                    trips_dir=trips_dir, keep_trips=False, sample=check)
+                    trips_dir=trips_dir, keep_trips=False, sample=check, scheduler=scheduler)
     el = time.perf_counter() - t0
     chk = check_against_physics(res, check) if check > 0 else None
     s = summarize(res, chk)

@@ -528,7 +528,7 @@ def build_dataset(spec: Spec, out: str | Path, *, workers: int = 1, scheduler: s
     ``progress(rows_done, rows_total, rows_this_session)`` is called after each partition.
     """
     out = Path(out)
-    client = _dask_client(scheduler) if scheduler else None  # fail before touching --out
+    client = dask_client(scheduler) if scheduler else None  # fail before touching --out
     try:
         return _build(spec, out, workers, scheduler, client, resume, progress)
     finally:
@@ -599,7 +599,9 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
     return read_manifest(out)
 
 
-def _dask_client(address: str):
+def dask_client(address: str):
+    """A client of the Dask scheduler at ``address`` (a one-line :class:`BuildError` when
+    the address is malformed or nobody answers)."""
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover

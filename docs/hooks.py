@@ -997,7 +997,8 @@ def limits_page() -> str:
         ["wind speed", rng(WIND_RANGE_MPS, "m/s"), "`dray.physics.weather.WIND_RANGE_MPS`"],
         ["trips of one design (`dray dataset build`)", f"up to {DESIGN_TRIPS:,}",
          "`dray.datasets.design.MAX_TRIPS`"],
-        ["trips of one fleet year (`dray fleet`)", f"up to {FLEET_TRIPS:,}",
+        ["trips of a fleet year held in memory (the Python API's `run_fleet`; `dray fleet` "
+         "runs any number in chunks of trucks)", f"up to {FLEET_TRIPS:,}",
          "`dray.surrogate.fleet.MAX_TRIPS`"],
         ["lookup-table grid (`dray surrogate export`)",
          f"up to {MAX_GRID_POINTS:,} points, {MAX_AXIS_POINTS} per axis",

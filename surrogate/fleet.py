@@ -352,7 +352,7 @@ def _simulated(spec: FleetSpec, trips: pd.DataFrame, progress=None) -> tuple[np.
     return energy, temp
 
 
-CHUNK_TRIPS = 200_000  # trips of one chunk of trucks (bounds the memory of any fleet size)
+CHUNK_TRIPS = 100_000  # trips of one chunk of trucks (bounds the memory of any fleet size)
 
 
 def _chunks(spec: FleetSpec) -> list[range]:
@@ -417,20 +417,87 @@ def _fleet_table(by_truck: pd.DataFrame) -> pd.DataFrame:
     return fleet
 
 
+@dataclass(frozen=True)
+class FleetChunk:
+    """One chunk of a fleet year: trucks ``first`` to ``stop - 1`` (a task a local loop or a
+    Dask worker runs with :func:`fleet_chunk`)."""
+
+    spec: FleetSpec
+    index: int
+    first: int
+    stop: int
+    model: str | None = None
+    model_name: str | None = None
+    physics: bool = False
+    strict: bool = False
+    sample: int = 0
+    sample_seed: int = 1
+
+
+_CONTEXT: dict[tuple, tuple] = {}  # per process: the model, vehicle and weather of a fleet
+
+
+def _context(task: FleetChunk) -> tuple:
+    """(predictor, unladen vehicle, payload limit, usable kWh, day weather) of a chunk's fleet,
+    made once per process."""
+    key = (task.spec, task.model, task.model_name, task.physics)
+    hit = _CONTEXT.get(key)
+    if hit is None:
+        from .export import load_model
+
+        spec = task.spec
+        empty, top_kg = _vehicle_limits(spec)
+        predictor = None if task.physics else load_model(task.model, spec.powertrain,
+                                                         task.model_name)
+        usable = (empty.battery_kwh * (spec.soc0 - spec.reserve_soc)
+                  if spec.powertrain == "electric" else math.nan)
+        _CONTEXT.clear()
+        hit = _CONTEXT[key] = (predictor, empty, top_kg, usable, _DayWeather(spec))
+    return hit
+
+
+def fleet_chunk(task: FleetChunk, progress=None) -> dict:
+    """A chunk's trips with their energy and cost, its table per truck and month, its totals
+    and its part of the fleet's uniform sample (the trips of smallest random key)."""
+    spec = task.spec
+    predictor, empty, top_kg, usable, weather = _context(task)
+    trips = itineraries(spec, range(task.first, task.stop))
+    _energy(spec, trips, predictor, empty, top_kg, weather, task.strict, task.physics, progress)
+    if spec.powertrain == "electric":
+        trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
+        trips["covered_on_one_charge"] = trips["energy"] <= usable
+    else:
+        trips["cost"] = trips["energy"] * spec.price_l
+        trips["covered_on_one_charge"] = True
+    totals = {"trips": len(trips), "km": float(trips["distance_km"].sum()),
+              "energy": float(trips["energy"].sum()), "cost": float(trips["cost"].sum()),
+              "outside_range": int((~trips["in_training_range"]).sum()),
+              "not_covered": int((~trips["covered_on_one_charge"]).sum())}
+    sample = None
+    if task.sample > 0:  # keys drawn per truck: the same sample whatever the chunking
+        key = np.concatenate([np.random.default_rng([task.sample_seed, 99, t]).random(c)
+                              for t, c in trips.groupby("truck", sort=True).size().items()])
+        sample = trips.assign(_key=key).nsmallest(task.sample, "_key")
+    return {"index": task.index, "trips": trips, "by_truck": _by_truck(spec, trips, usable),
+            "totals": totals, "sample": sample}
+
+
 def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str | None = None,
               physics: bool = False, progress=None, strict: bool = False,
               trips_dir: str | Path | None = None, keep_trips: bool = True,
-              sample: int = 0, sample_seed: int = 1):
+              sample: int = 0, sample_seed: int = 1, scheduler: str | None = None):
     """Itineraries -> energy per trip (the surrogate, or with ``physics`` the full simulator
     for every trip) -> monthly tables.  Returns a dict of frames.
 
-    The year runs in chunks of trucks (:func:`_chunks`, about :data:`CHUNK_TRIPS` trips each),
-    so memory stays flat whatever the fleet's size: each chunk's trips are written to
-    ``trips_dir`` (one Parquet part per chunk, a dataset ``pandas.read_parquet`` reads whole)
-    and kept in the result's ``trips`` only with ``keep_trips`` (then at most
-    :data:`MAX_TRIPS` trips); the tables per truck and month, the totals and a uniform sample
-    of ``sample`` trips (for :func:`check_against_physics`) are built as the chunks pass.
-    ``progress(trucks_done, trucks)`` is called after each chunk.
+    The year runs in chunks of trucks (:func:`_chunks`, about :data:`CHUNK_TRIPS` trips each,
+    :func:`fleet_chunk`), so memory stays flat whatever the fleet's size: each chunk's trips
+    are written to ``trips_dir`` (one Parquet part per chunk, a dataset
+    ``pandas.read_parquet`` reads whole) and kept in the result's ``trips`` only with
+    ``keep_trips`` (then at most :data:`MAX_TRIPS` trips); the tables per truck and month,
+    the totals and a uniform sample of ``sample`` trips (for :func:`check_against_physics`)
+    are built as the chunks pass.  With ``scheduler`` (``tcp://HOST:PORT``) the chunks run
+    on that Dask cluster, with the same results.  ``progress(trucks_done, trucks)`` is
+    called after each chunk.
 
     The surrogate's truck is checked as every surrogate answer's
     (:func:`dray.surrogate.predict.model_truck`): a truck file setting values the surrogate
@@ -440,8 +507,6 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     import warnings
 
     from dray.physics.errors import DrayWarning, recorded_warnings
-
-    from .export import load_model
 
     if physics and strict:
         raise DrayUsageError("--strict refuses what the surrogate does not see; with --physics "
@@ -456,53 +521,59 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
         notes = [str(w) for w in caught]
         for msg in notes:  # shown to the caller (dray fleet, tco export --duty) as well
             warnings.warn(msg, DrayWarning, stacklevel=2)
-    empty, top_kg = _vehicle_limits(spec)
-    predictor = None if physics else load_model(model, spec.powertrain, model_name)
+    client = None
+    if scheduler:
+        from dray.datasets.build import dask_client
+
+        client = dask_client(scheduler)  # fails before any work
+    tasks = [FleetChunk(spec, k, c.start, c.stop, None if model is None else str(model),
+                        model_name, physics, strict, sample, sample_seed)
+             for k, c in enumerate(_chunks(spec))]
+    predictor, empty, _top, usable, _wx = _context(tasks[0])
     unit = ("kWh" if spec.powertrain == "electric" else "L") if physics \
         else predictor.card["trip_unit"]
-    elec = spec.powertrain == "electric"
-    usable = empty.battery_kwh * (spec.soc0 - spec.reserve_soc) if elec else math.nan
-    weather = _DayWeather(spec)
     if trips_dir is not None:
         Path(trips_dir).mkdir(parents=True, exist_ok=True)
-    kept, tables, picked = [], [], []
-    totals = {"trips": 0, "km": 0.0, "energy": 0.0, "cost": 0.0, "outside_range": 0,
-              "not_covered": 0}
-    for k, trucks in enumerate(_chunks(spec)):
-        trips = itineraries(spec, trucks)
-        _energy(spec, trips, predictor, empty, top_kg, weather, strict, physics,
-                progress if physics else None)
-        if elec:
-            trips["cost"] = trips["energy"] / spec.charger_efficiency * spec.price_kwh
-            trips["covered_on_one_charge"] = trips["energy"] <= usable
-        else:
-            trips["cost"] = trips["energy"] * spec.price_l
-            trips["covered_on_one_charge"] = True
-        tables.append(_by_truck(spec, trips, usable))
-        totals["trips"] += len(trips)
-        totals["km"] += float(trips["distance_km"].sum())
-        totals["energy"] += float(trips["energy"].sum())
-        totals["cost"] += float(trips["cost"].sum())
-        totals["outside_range"] += int((~trips["in_training_range"]).sum())
-        totals["not_covered"] += int((~trips["covered_on_one_charge"]).sum())
-        if sample > 0:  # the trips of smallest keys: a uniform sample whatever the chunking
-            key = np.concatenate([np.random.default_rng([sample_seed, 99, t]).random(c)
-                                  for t, c in trips.groupby("truck", sort=True).size().items()])
-            picked.append(trips.assign(_key=key).nsmallest(sample, "_key"))
-            picked = [pd.concat(picked).nsmallest(sample, "_key")]
+    kept, tables, totals, picked = {}, {}, {}, None
+    done = 0
+
+    def take(r: dict) -> None:
+        nonlocal picked, done
+        k = r["index"]
         if trips_dir is not None:
             part = Path(trips_dir) / f"part-{k:05d}.parquet"
-            atomic_write(part, lambda p, t=trips: t.to_parquet(p, index=False))
+            atomic_write(part, lambda p, t=r["trips"]: t.to_parquet(p, index=False))
         if keep_trips:
-            kept.append(trips)
+            kept[k] = r["trips"]
+        tables[k], totals[k] = r["by_truck"], r["totals"]
+        if r["sample"] is not None:
+            both = r["sample"] if picked is None else pd.concat([picked, r["sample"]])
+            picked = both.nsmallest(sample, "_key")
+        done += tasks[k].stop - tasks[k].first
         if progress is not None and not physics:
-            progress(trucks.stop - 1, spec.trucks)
-    by_truck = pd.concat(tables, ignore_index=True)
-    sampled = (picked[0].sort_values("_key").drop(columns="_key").reset_index(drop=True)
-               if picked else None)
+            progress(done, spec.trucks)
+
+    try:
+        if client is None:
+            for t in tasks:
+                take(fleet_chunk(t, progress if physics else None))
+        else:
+            from distributed import as_completed
+
+            for fut in as_completed(client.map(fleet_chunk, tasks, pure=False)):
+                take(fut.result())
+                fut.release()
+    finally:
+        if client is not None:
+            client.close()
+    order = sorted(tables)
+    by_truck = pd.concat([tables[k] for k in order], ignore_index=True)
+    total = {name: sum(totals[k][name] for k in order) for name in totals[order[0]]}
+    sampled = (picked.sort_values("_key").drop(columns="_key").reset_index(drop=True)
+               if picked is not None else None)
     return {"spec": spec, "predictor": predictor, "unit": unit, "usable_kwh": usable,
-            "trips": pd.concat(kept, ignore_index=True) if keep_trips else None,
-            "sample": sampled, "totals": totals,
+            "trips": pd.concat([kept[k] for k in order], ignore_index=True) if keep_trips
+            else None, "sample": sampled, "totals": total, "empty": empty,
             "by_truck": by_truck, "fleet": _fleet_table(by_truck), "warnings": notes}
 
 

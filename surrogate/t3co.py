@@ -208,8 +208,9 @@ def duty_from_fleet(folder: str | Path, by_season: bool = False, strict: bool = 
         s = json.loads((f / "summary.json").read_text())
         trips = pd.read_parquet(f / "trips.parquet")
     except FileNotFoundError as exc:
-        raise DrayUsageError(f"--fleet {f}: no {Path(exc.filename).name} there (a folder "
-                             "written by 'dray fleet --out FOLDER')") from None
+        raise DrayUsageError(f"--fleet {f}: no {Path(exc.filename or 'trips.parquet').name} "
+                             "there (a folder written by 'dray fleet --out FOLDER', without "
+                             "--no-trips)") from None
     except (OSError, ValueError) as exc:
         raise DrayUsageError(f"--fleet {f}: not a readable fleet run ({exc})") from None
     if not (isinstance(s, dict) and isinstance(s.get("spec"), dict)):

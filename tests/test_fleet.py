@@ -182,6 +182,25 @@ def test_a_fleet_in_chunks_of_trucks_is_the_fleet_in_one(monkeypatch, tmp_path):
     pd.testing.assert_frame_equal(three[three.truck == 3].reset_index(drop=True), mine)
 
 
+def test_a_fleet_on_a_dask_cluster_is_the_fleet_run_here(monkeypatch, tmp_path):
+    """The chunks of trucks run on a real local Dask scheduler and two workers (separate
+    processes) and give the trips, tables, totals and sample of the run in this process."""
+    import dray.surrogate.fleet as fl
+    from dray.datasets.cluster import local_cluster
+
+    spec = FleetSpec(port="savannah", trucks=3, annual_miles=25_000, seed=6, months=(2, 8))
+    monkeypatch.setattr(fl, "CHUNK_TRIPS", 1)  # a chunk per truck
+    here = run_fleet(spec, trips_dir=tmp_path / "here", keep_trips=False, sample=20)
+    with local_cluster(2) as address:
+        there = run_fleet(spec, trips_dir=tmp_path / "there", keep_trips=False, sample=20,
+                          scheduler=address)
+    for name in ("by_truck", "fleet", "sample"):
+        pd.testing.assert_frame_equal(there[name], here[name], check_exact=True)
+    assert there["totals"] == here["totals"]
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "there"),
+                                  pd.read_parquet(tmp_path / "here"), check_exact=True)
+
+
 def test_fleet_cli_without_trips_writes_the_tables_only(tmp_path):
     out = tmp_path / "fleet"
     r = run_dray("fleet", "--port", "savannah", "--trucks", "2", "--annual-miles", "20000",
@@ -201,6 +220,7 @@ def test_fleet_cli_without_trips_writes_the_tables_only(tmp_path):
     (["--payload-dist", "poisson:3"], "--payload-dist"),
     (["--truck", "diesel", "--battery-kwh", "400"], "battery-electric trucks only"),
     (["--battery-kwh", "5000"], "battery size"),
+    (["--scheduler", "localhost:8786"], "must be an address like tcp://HOST:PORT"),
 ])
 def test_fleet_bad_input_is_one_line_error(args, match):
     r = run_dray("fleet", "--trucks", "1", *args) if "--trucks" not in args else \
