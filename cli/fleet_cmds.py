@@ -48,6 +48,9 @@ def fleet_cmd(
     no_trips: Annotated[bool, typer.Option("--no-trips", help="With --out: the tables, plots "
                                                              "and summary only, no trip "
                                                              "rows.")] = False,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue a killed run in --out "
+                                                          "(the same options): its finished "
+                                                          "chunks of trucks are kept.")] = False,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT "
                                                       "(runs the chunks of trucks on that "
                                                       "cluster).")] = None,
@@ -58,7 +61,7 @@ def fleet_cmd(
     """Monthly energy and cost per truck and for the fleet, and trips one charge cannot cover."""
     import time
 
-    from dray.physics.errors import DrayError
+    from dray.physics.errors import DrayError, DrayUsageError
     from dray.surrogate.fleet import (
         FleetSpec,
         check_against_physics,
@@ -68,13 +71,16 @@ def fleet_cmd(
         write_outputs,
     )
 
-    if out is not None and out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one")
+    if resume and out is None:
+        raise DrayUsageError("--resume continues a run written to --out DIR; give its --out")
+    if not resume and out is not None and out.exists() and (
+            not out.is_dir() or any(out.iterdir())):
+        raise DrayError(f"--out {out} exists and is not an empty folder; choose a new one "
+                        "(or --resume a killed run there)")
     if out is not None:
         from dray.files import check_writable
 
         check_writable(out, folder=True)  # before the fleet year, not after it
-    from dray.physics.errors import DrayUsageError
 
     t0 = time.perf_counter()
     if physics and check:
@@ -96,7 +102,8 @@ def fleet_cmd(
     # (or nowhere), the tables and a sample for --check are built on the way
     trips_dir = out / "trips.parquet" if out is not None and not no_trips else None
     res = run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
-                    trips_dir=trips_dir, keep_trips=False, sample=check, scheduler=scheduler)
+                    trips_dir=trips_dir, keep_trips=False, sample=check, scheduler=scheduler,
+                    state_dir=None if out is None else out / ".fleet", resume=resume)
     el = time.perf_counter() - t0
     chk = check_against_physics(res, check) if check > 0 else None
     s = summarize(res, chk)

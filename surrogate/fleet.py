@@ -482,10 +482,64 @@ def fleet_chunk(task: FleetChunk, progress=None) -> dict:
             "totals": totals, "sample": sample}
 
 
+class _State:
+    """A fleet run's finished chunks on disk (``dray fleet --out DIR``: ``DIR/.fleet``): each
+    chunk's table and sample as Parquet, and ``manifest.json`` -- the run's identity and each
+    finished chunk's totals -- written last, atomically, so a killed run loses at most the
+    chunk it was in."""
+
+    def __init__(self, folder: Path, spec, tasks, model, model_name, physics, sample,
+                 sample_seed):
+        self.folder = folder
+        self.identity = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
+                                  for k, v in asdict(spec).items()},
+                         "model": None if model is None else str(model),
+                         "model_name": model_name, "physics": physics, "sample": sample,
+                         "sample_seed": sample_seed,
+                         "chunks": [[t.first, t.stop] for t in tasks]}
+        self.done: dict[str, dict] = {}
+
+    def load(self, resume: bool) -> dict[int, dict]:
+        f = self.folder / "manifest.json"
+        if not resume:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            return {}
+        try:
+            man = json.loads(f.read_text())
+        except (OSError, ValueError):
+            raise DrayUsageError(f"--resume: {self.folder.parent} holds no fleet run to "
+                                 "continue (no readable .fleet/manifest.json)") from None
+        if man.get("run") != self.identity:
+            raise DrayUsageError(f"--resume: {self.folder.parent} was written for another "
+                                 "fleet run (other options, chunks or model); give the same "
+                                 "options, or a new --out")
+        self.done = dict(man["done"])
+        out = {}
+        for k, totals in self.done.items():
+            i = int(k)
+            smp = self.folder / f"sample-{i:05d}.parquet"
+            out[i] = {"index": i, "trips": None, "totals": totals,
+                      "by_truck": pd.read_parquet(self.folder / f"by_truck-{i:05d}.parquet"),
+                      "sample": pd.read_parquet(smp) if smp.exists() else None}
+        return out
+
+    def save(self, r: dict) -> None:
+        k = r["index"]
+        atomic_write(self.folder / f"by_truck-{k:05d}.parquet",
+                     lambda p: r["by_truck"].to_parquet(p, index=False))
+        if r["sample"] is not None:
+            atomic_write(self.folder / f"sample-{k:05d}.parquet",
+                         lambda p: r["sample"].to_parquet(p, index=False))
+        self.done[str(k)] = r["totals"]
+        text = json.dumps({"run": self.identity, "done": self.done}, indent=1) + "\n"
+        atomic_write(self.folder / "manifest.json", lambda p: p.write_text(text))
+
+
 def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str | None = None,
               physics: bool = False, progress=None, strict: bool = False,
               trips_dir: str | Path | None = None, keep_trips: bool = True,
-              sample: int = 0, sample_seed: int = 1, scheduler: str | None = None):
+              sample: int = 0, sample_seed: int = 1, scheduler: str | None = None,
+              state_dir: str | Path | None = None, resume: bool = False):
     """Itineraries -> energy per trip (the surrogate, or with ``physics`` the full simulator
     for every trip) -> monthly tables.  Returns a dict of frames.
 
@@ -497,7 +551,10 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     the totals and a uniform sample of ``sample`` trips (for :func:`check_against_physics`)
     are built as the chunks pass.  With ``scheduler`` (``tcp://HOST:PORT``) the chunks run
     on that Dask cluster, with the same results.  ``progress(trucks_done, trucks)`` is
-    called after each chunk.
+    called after each chunk.  With ``state_dir`` each finished chunk's table, totals and
+    sample are kept there (its ``manifest.json`` names the run and the chunks done), and
+    ``resume`` continues a killed run from them: the chunks done are read back, the others
+    run (the same results as a run in one go).
 
     The surrogate's truck is checked as every surrogate answer's
     (:func:`dray.surrogate.predict.model_truck`): a truck file setting values the surrogate
@@ -536,31 +593,40 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
         Path(trips_dir).mkdir(parents=True, exist_ok=True)
     kept, tables, totals, picked = {}, {}, {}, None
     done = 0
+    state = None if state_dir is None else _State(Path(state_dir), spec, tasks, model,
+                                                  model_name, physics, sample, sample_seed)
+    finished = state.load(resume) if state is not None else {}
 
-    def take(r: dict) -> None:
+    def take(r: dict, saved: bool = False) -> None:
         nonlocal picked, done
         k = r["index"]
-        if trips_dir is not None:
+        if trips_dir is not None and not saved:
             part = Path(trips_dir) / f"part-{k:05d}.parquet"
             atomic_write(part, lambda p, t=r["trips"]: t.to_parquet(p, index=False))
         if keep_trips:
-            kept[k] = r["trips"]
+            kept[k] = (r["trips"] if r["trips"] is not None
+                       else pd.read_parquet(Path(trips_dir) / f"part-{k:05d}.parquet"))
         tables[k], totals[k] = r["by_truck"], r["totals"]
         if r["sample"] is not None:
             both = r["sample"] if picked is None else pd.concat([picked, r["sample"]])
             picked = both.nsmallest(sample, "_key")
+        if state is not None and not saved:
+            state.save(r)
         done += tasks[k].stop - tasks[k].first
         if progress is not None and not physics:
             progress(done, spec.trucks)
 
+    for r in finished.values():
+        take(r, saved=True)
+    todo = [t for t in tasks if t.index not in finished]
     try:
         if client is None:
-            for t in tasks:
+            for t in todo:
                 take(fleet_chunk(t, progress if physics else None))
         else:
             from distributed import as_completed
 
-            for fut in as_completed(client.map(fleet_chunk, tasks, pure=False)):
+            for fut in as_completed(client.map(fleet_chunk, todo, pure=False)):
                 take(fut.result())
                 fut.release()
     finally:

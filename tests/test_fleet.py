@@ -201,6 +201,52 @@ def test_a_fleet_on_a_dask_cluster_is_the_fleet_run_here(monkeypatch, tmp_path):
                                   pd.read_parquet(tmp_path / "here"), check_exact=True)
 
 
+def test_a_killed_fleet_run_resumes_without_loss_or_duplicates(monkeypatch, tmp_path):
+    """A run stopped after two of four chunks keeps them (tables, sample, trips parts and the
+    manifest, written per chunk); --resume runs the other two and gives the run in one go;
+    other options refuse to resume there."""
+    import dray.surrogate.fleet as fl
+
+    spec = FleetSpec(port="houston", trucks=4, annual_miles=25_000, seed=8, months=(3, 11))
+    monkeypatch.setattr(fl, "CHUNK_TRIPS", 1)
+    whole = run_fleet(spec, keep_trips=True, sample=15)
+    real, calls = fl.fleet_chunk, []
+
+    def dies_after_two(task, progress=None):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(task.index)
+        return real(task, progress)
+
+    monkeypatch.setattr(fl, "fleet_chunk", dies_after_two)
+    trips, state = tmp_path / "trips.parquet", tmp_path / ".fleet"
+    with pytest.raises(KeyboardInterrupt):
+        run_fleet(spec, trips_dir=trips, keep_trips=False, sample=15, state_dir=state)
+    assert sorted(json.loads((state / "manifest.json").read_text())["done"]) == ["0", "1"]
+    assert len(list(trips.glob("part-*"))) == 2
+    calls.clear()
+    monkeypatch.setattr(fl, "fleet_chunk", lambda t, p=None: calls.append(t.index) or real(t, p))
+    again = run_fleet(spec, trips_dir=trips, keep_trips=False, sample=15, state_dir=state,
+                      resume=True)
+    assert calls == [2, 3]  # the two chunks done before are read back, not run
+    for name in ("by_truck", "fleet", "sample"):
+        pd.testing.assert_frame_equal(again[name], whole[name])
+    assert again["totals"]["trips"] == len(whole["trips"])
+    pd.testing.assert_frame_equal(pd.read_parquet(trips), whole["trips"])
+    with pytest.raises(DrayUsageError, match="written for another fleet run"):
+        run_fleet(FleetSpec(port="houston", trucks=4, annual_miles=26_000, seed=8,
+                            months=(3, 11)), trips_dir=trips, keep_trips=False, sample=15,
+                  state_dir=state, resume=True)
+
+
+def test_fleet_cli_resume_needs_a_run_to_continue(tmp_path):
+    r = run_dray("fleet", "--trucks", "1", "--resume")
+    assert r.returncode != 0 and "give its --out" in r.stderr and "Traceback" not in r.stderr
+    r = run_dray("fleet", "--trucks", "1", "--resume", "--out", str(tmp_path))
+    assert r.returncode != 0 and "holds no fleet run to continue" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
 def test_fleet_cli_without_trips_writes_the_tables_only(tmp_path):
     out = tmp_path / "fleet"
     r = run_dray("fleet", "--port", "savannah", "--trucks", "2", "--annual-miles", "20000",
