@@ -93,17 +93,40 @@ def fleet_cmd(
                      payload_dist=payload_dist, config=config, price_kwh=price_kwh,
                      price_l=price_l, charger_efficiency=charger_efficiency, routes=routes,
                      seed=seed)
-    def progress(done: int, total: int) -> None:
-        what = "trips simulated" if physics else "trucks"
-        if physics or done < total:
-            print(f"dray: {done:,}/{total:,} {what}", file=sys.stderr)
-
     # the year runs in chunks of trucks in flat memory: trips go to --out as they are made
     # (or nowhere), the tables and a sample for --check are built on the way
     trips_dir = out / "trips.parquet" if out is not None and not no_trips else None
-    res = run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
-                    trips_dir=trips_dir, keep_trips=False, sample=check, scheduler=scheduler,
-                    state_dir=None if out is None else out / ".fleet", resume=resume)
+    what = "trips simulated" if physics else "trucks"
+
+    def run(progress) -> dict:
+        return run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
+                         trips_dir=trips_dir, keep_trips=False, sample=check,
+                         scheduler=scheduler, state_dir=None if out is None else out / ".fleet",
+                         resume=resume)
+
+    if sys.stderr.isatty():  # a bar over the chunks of trucks (or the simulated trips)
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      TextColumn(what), TimeElapsedColumn(), TextColumn("ETA"),
+                      TimeRemainingColumn(), console=Console(stderr=True),
+                      transient=False) as bar:
+            task = bar.add_task(f"fleet {spec.port}", total=None)
+            res = run(lambda done, total: bar.update(task, completed=done, total=total))
+    else:
+        def lines(done: int, total: int) -> None:
+            if physics or done < total:
+                print(f"dray: {done:,}/{total:,} {what}", file=sys.stderr)
+
+        res = run(lines)
     el = time.perf_counter() - t0
     chk = check_against_physics(res, check) if check > 0 else None
     s = summarize(res, chk)

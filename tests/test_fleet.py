@@ -4,6 +4,7 @@ sampled trips agree with the full simulator within the model's reported error.""
 from __future__ import annotations
 
 import calendar
+import contextlib
 import json
 
 import numpy as np
@@ -331,3 +332,31 @@ def test_a_fleet_beyond_the_trip_limit_is_refused_before_drawing_it(monkeypatch)
                                              r"2,2[0-9]{2},[0-9]{3} trips a year; at most "
                                              r"1,000,000"):
         fl.FleetSpec(trucks=1200).validate()
+
+
+def test_fleet_on_a_terminal_draws_a_progress_bar_over_the_trucks():
+    """On a terminal `dray fleet` shows a bar over its chunks of trucks (elsewhere a line per
+    chunk): run through a pseudo-terminal, the bar reaches every truck and the run completes."""
+    import os
+    import pty
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("dray")
+    main, side = pty.openpty()
+    try:
+        p = subprocess.run([str(exe), "fleet", "--trucks", "3", "--annual-miles", "20000"],
+                           stdout=subprocess.PIPE, stderr=side, stdin=subprocess.DEVNULL,
+                           timeout=300)
+    finally:
+        os.close(side)
+    err = b""
+    with contextlib.suppress(OSError):  # the terminal's end reads as an error once drained
+        while chunk := os.read(main, 65536):
+            err += chunk
+    os.close(main)
+    text = err.decode(errors="replace")
+    assert p.returncode == 0, text
+    assert "3/3" in text and "trucks" in text and "fleet savannah" in text
+    assert "Traceback" not in text
