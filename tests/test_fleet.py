@@ -341,21 +341,29 @@ def test_fleet_on_a_terminal_draws_a_progress_bar_over_the_trucks():
     import pty
     import subprocess
     import sys
+    import threading
     from pathlib import Path
 
     exe = Path(sys.executable).with_name("dray")
     main, side = pty.openpty()
+    got: list[bytes] = []
+
+    def drain() -> None:  # read as it is drawn: a full terminal buffer would block the bar
+        with contextlib.suppress(OSError):  # the terminal's end reads as an error
+            while chunk := os.read(main, 65536):
+                got.append(chunk)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
     try:
         p = subprocess.run([str(exe), "fleet", "--trucks", "3", "--annual-miles", "20000"],
                            stdout=subprocess.PIPE, stderr=side, stdin=subprocess.DEVNULL,
                            timeout=300)
     finally:
         os.close(side)
-    err = b""
-    with contextlib.suppress(OSError):  # the terminal's end reads as an error once drained
-        while chunk := os.read(main, 65536):
-            err += chunk
+    reader.join(timeout=30)
     os.close(main)
+    err = b"".join(got)
     text = err.decode(errors="replace")
     assert p.returncode == 0, text
     assert "3/3" in text and "trucks" in text and "fleet savannah" in text
