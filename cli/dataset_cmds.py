@@ -53,18 +53,9 @@ def build_cmd(
         man = build_dataset(sp, out, workers=workers, scheduler=scheduler, resume=resume,
                             progress=None if quiet else progress)
     else:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from .progress import progress_bar
 
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TextColumn("trips"), TimeElapsedColumn(), TextColumn("ETA"),
-                      TimeRemainingColumn(), transient=False) as bar:
+        with progress_bar("trips") as bar:
             task = bar.add_task(f"building {sp.name}", total=sp.n)
 
             def progress(done, total, session):

@@ -105,20 +105,9 @@ def fleet_cmd(
                          resume=resume)
 
     if sys.stderr.isatty():  # a bar over the chunks of trucks (or the simulated trips)
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from .progress import progress_bar
 
-        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TextColumn(what), TimeElapsedColumn(), TextColumn("ETA"),
-                      TimeRemainingColumn(), console=Console(stderr=True),
-                      transient=False) as bar:
+        with progress_bar(what, stderr=True) as bar:
             task = bar.add_task(f"fleet {spec.port}", total=None)
             res = run(lambda done, total: bar.update(task, completed=done, total=total))
     else:

@@ -329,12 +329,11 @@ def simulate_batch(scenarios: Sequence[tuple[Vehicle, Route | DriveCycle, Weathe
     return [r for r in results if r is not None]
 
 
-
 def prepare_loops(powertrains: Sequence[str] = ("electric", "diesel")) -> None:
     """Compile (or load from the cache) the step loops of ``powertrains``, in that order.
 
-    Each loop compiles once per machine and code version (about 40-60 s on two cores, then
-    about a second from the disk cache).  Processes that start together and take the
+    Each loop compiles once per machine and code version (about 30 s, then about a second
+    from the disk cache).  Processes that start together and take the
     powertrains in different orders compile the loops side by side, each loading the other's
     from the cache afterwards (the compile lock of :func:`dray.physics.batch.run_loop`).
     """
