@@ -33,6 +33,7 @@ from . import (
 from .motion import RouteGrid
 from .params import DieselTruck, ElectricTruck, load_motion
 from .route import braking_envelope
+from .threads import threads as cpu_threads
 
 J_PER_KWH = 3.6e6
 
@@ -147,7 +148,7 @@ def _on_grids(pairs: list) -> list[dict]:
     them are laid out on the compiled loop's threads."""
     import numba
 
-    threads = min(numba.get_num_threads(), len(pairs) // 8)
+    threads = min(numba.get_num_threads(), cpu_threads(), len(pairs) // 8)
     if threads < 2:
         return [w.on_grid(r.elevation_m) for w, r in pairs]
     from concurrent.futures import ThreadPoolExecutor
@@ -217,7 +218,8 @@ _STARTED: set[str] = set()  # step loops this process has called (compiled or lo
 
 def run_loop(loop, args: tuple, nb: int) -> None:
     """Run a step loop over the ``nb`` scenarios of ``args`` on numba's thread count
-    (``numba.set_num_threads``; the loop releases the GIL).
+    (``numba.set_num_threads``) or ``$DRAY_THREADS``, whichever is lower (the loop releases
+    the GIL).
 
     The scenarios are split into contiguous spans, a few per thread so that long and short
     trips even out; each scenario writes only its own rows, so the split changes no bit of
@@ -233,7 +235,7 @@ def run_loop(loop, args: tuple, nb: int) -> None:
         with _jit.compile_lock(loop.__name__.rpartition(".")[2]):
             loop.run(*args, 0, lo)
         _STARTED.add(loop.__name__)
-    threads = min(numba.get_num_threads(), nb - lo)
+    threads = min(numba.get_num_threads(), cpu_threads(), nb - lo)
     if threads < 2:
         if nb > lo:
             loop.run(*args, lo, nb)

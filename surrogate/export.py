@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
@@ -27,6 +26,7 @@ if TYPE_CHECKING:  # pandas only where a DataFrame is asked for: the predict pat
     import pandas as pd
 
 from dray.physics.errors import DrayWarning, ModelError, OutOfRangeError
+from dray.physics.threads import threads as cpu_threads
 
 SHIPPED = resources.files("dray.models")
 
@@ -318,7 +318,7 @@ class Predictor:
     def predict_per_100km(self, X: pd.DataFrame | dict) -> np.ndarray:
         Xa = self._matrix(X)
         n = len(Xa)
-        threads = min(os.cpu_count() or 1, n // THREADED_ROWS)
+        threads = min(cpu_threads(), n // THREADED_ROWS)
         if threads < 2:
             out = self.session.run(None, {"features": Xa})[0].reshape(-1)
         else:  # a session runs on one thread; big batches in slices side by side (no GIL)

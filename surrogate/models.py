@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dray.physics.threads import threads
+
 from .features import MONOTONE_INCREASING
 
 
@@ -51,7 +53,7 @@ class GBMRegressor:
             num_leaves=self.num_leaves, min_child_samples=self.min_child_samples,
             subsample=self.subsample, subsample_freq=1, colsample_bytree=self.colsample_bytree,
             reg_lambda=self.reg_lambda, monotone_constraints=mono,
-            monotone_constraints_method="advanced", random_state=self.seed, n_jobs=2,
+            monotone_constraints_method="advanced", random_state=self.seed, n_jobs=threads(),
             deterministic=True, force_row_wise=True, verbose=-1)
         kw = {}
         if X_val is not None:
@@ -160,7 +162,7 @@ class MLPRegressor:
         """Train ``n_members`` networks from different seeds; the model is their mean (in log)."""
         import torch
 
-        torch.set_num_threads(2)
+        torch.set_num_threads(threads())
         members = []
         for k in range(self.n_members):
             self._fit_one(X, y, X_val, y_val, self.seed * 1000 + k)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import subprocess
 import sys
 import time
@@ -13,6 +14,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CYCLES = ROOT / "physics" / "data" / "cycles"  # T3CO reference cycles, BSD-3-Clause (LICENSE-T3CO)
 EXAMPLES = ROOT / "examples"
+
+# the test processes of ``make test`` share the machine's cores: each computes on one thread
+# (the simulator's spans, LightGBM, torch, ONNX batches; inherited by the CLI subprocesses),
+# so that their threads do not compete; tests/test_threads.py checks the threaded paths
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("DRAY_THREADS", "1")
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -1,0 +1,42 @@
+"""How many threads one dray process computes on.
+
+The simulator's batches (spans of trips on Python threads; the compiled loop releases the
+GIL), LightGBM's and torch's training and big ONNX prediction batches all use
+:func:`threads`: ``$DRAY_THREADS`` when it is set, else the CPUs this process may run on
+(its affinity mask, which container limits and ``taskset`` narrow). Processes that share
+a machine, such as the test suite's worker processes or the workers of a dataset build,
+set it to their share so that their threads do not compete for the same cores.
+"""
+
+from __future__ import annotations
+
+import os
+
+from .errors import DrayUsageError
+
+ENV = "DRAY_THREADS"
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the system has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - no affinity call (macOS)
+        return max(1, os.cpu_count() or 1)
+
+
+def threads() -> int:
+    """Threads for this process: ``$DRAY_THREADS`` (a whole number from 1 to 1024) or, when
+    it is unset or empty, :func:`available_cpus`."""
+    raw = os.environ.get(ENV, "").strip()
+    if not raw:
+        return available_cpus()
+    try:
+        n = int(raw) if raw.isascii() and len(raw) <= 5 else 0
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 1024:
+        raise DrayUsageError(f"{ENV}={raw[:40]!r} is not a thread count (a whole number "
+                             f"from 1 to 1024; unset it to use the {available_cpus()} CPUs "
+                             f"this process may run on)")
+    return n
