@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dray.physics._jit import jit
+
 from .ports import PORTS, Port
 from .routes import RouteSpec, _corridor, _elevation, rounded
 
@@ -142,13 +144,13 @@ def router_geojson(port: Port, spec: RouteSpec) -> dict:
         pos += rng.uniform(5000.0, 30_000.0)
     z = z + rng.normal(0.0, math.exp(rng.uniform(*np.log(DEM_NOISE_M))), s.size)  # DEM noise
     lon, lat = _straight_polyline(rng, port, corridor, s)
-    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
+    xyz = np.column_stack([rounded(lon, 6), rounded(lat, 6), rounded(z, 1)])
     feats = []
     start = 0.0
     for length, cls in secs:
         i0 = int(np.searchsorted(s, start - 1e-6))
         i1 = min(int(np.searchsorted(s, start + length)), s.size - 1)
-        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = xyz[i0:max(i1, i0 + 1) + 1].tolist()
         props = {"highway": cls}
         if rng.uniform() < MAXSPEED_SHARE:
             props["maxspeed"] = f"{float(rng.choice(_CLASS_MPH[cls])):g} mph"
@@ -267,13 +269,13 @@ def cycle_geojson(port: Port, spec: RouteSpec) -> dict:
     z = np.interp(s, road.distance_m, road.elevation_m)
     z = z - z.min() + max(float(corridor.trend_m(np.array([0.0]))[0]), 0.0)
     lon, lat = _straight_polyline(rng, port, corridor, s)
-    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 2)
+    xyz = np.column_stack([rounded(lon, 6), rounded(lat, 6), rounded(z, 2)])
     feats = []
     for lo, hi, lim in _limit_sections(road.distance_m[road.distance_m <= dist],
                                        road.speed_limit_mps[road.distance_m <= dist]):
         i0 = int(np.searchsorted(s, lo - 1e-6))
         i1 = min(int(np.searchsorted(s, hi)), s.size - 1)
-        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = xyz[i0:max(i1, i0 + 1) + 1].tolist()
         feats.append({"type": "Feature", "properties": {"speed_limit_kph": lim},
                       "geometry": {"type": "LineString", "coordinates": coords}})
     for pos, dwell in zip(road.stop_distance_m, road.stop_dwell_s, strict=True):
@@ -329,37 +331,81 @@ def _telematics_sections(rng: np.random.Generator, dist_m: float) -> list[tuple[
 
 def _recorded_speed(rng: np.random.Generator, secs) -> tuple[np.ndarray, np.ndarray]:
     """Distance [m] and class index of each 1 Hz fix of a truck driving ``secs``: the limit
-    times a driver's own share, comfortable accelerations, standstills at urban junctions."""
+    times a driver's own share, comfortable accelerations, standstills at urban junctions.
+
+    The driving is stepped by a compiled kernel (:func:`_drive_fixes`) on uniform draws taken
+    in advance from a copy of ``rng``; ``rng`` is then moved on by exactly the draws the
+    kernel used, so the track and the generator's later draws are those of drawing each one
+    as it is needed."""
     ends = np.cumsum([x[0] for x in secs])
-    ends_l = ends.tolist()
-    classes = [x[1] for x in secs]
     share = rng.uniform(0.85, 1.0)
     acc, dec = rng.uniform(0.25, 0.6), rng.uniform(0.5, 1.0)
-    s, v, out_s, out_k = 0.0, 0.0, [], []
     next_stop = rng.uniform(300.0, 1500.0)
-    stand = 0
-    while s < ends[-1]:
-        k = min(bisect.bisect_right(ends_l, s), len(secs) - 1)
-        urban = classes[k] in ("service", "secondary", "primary")
-        target = TELEMATICS_CLASSES[classes[k]] * MPH_MPS * share
+    target = np.array([TELEMATICS_CLASSES[c] * MPH_MPS * share for _, c in secs])
+    urban = np.array([c in ("service", "secondary", "primary") for _, c in secs])
+    state = rng.bit_generator.state
+    n_fix = int(ends[-1] / 5.0) + 64  # fixes at 5 m/s on average at most (standstills count)
+    while True:
+        rng.bit_generator.state = state
+        u = rng.random(n_fix)  # the same doubles as n_fix calls of rng.uniform()
+        out_s, out_k, used = _drive_fixes(ends, target, urban, acc, dec, next_stop, u)
+        if used >= 0:
+            break
+        n_fix *= 2
+    rng.bit_generator.state = state
+    rng.random(used)
+    return out_s, out_k
+
+
+@jit
+def _drive_fixes(ends, target, urban, acc, dec, next_stop, u):  # pragma: no cover - compiled
+    """The 1 Hz fixes of :func:`_recorded_speed` on the uniform draws ``u`` (each draw of
+    ``rng.uniform(lo, hi)`` is ``lo + (hi - lo) * u``): (distances, class indices, draws
+    used), or ``used = -1`` when ``u`` or the fix buffer ran out."""
+    n_max = u.size
+    out_s = np.empty(n_max)
+    out_k = np.empty(n_max, np.int64)
+    end = ends[-1]
+    last = ends.size - 1
+    s, v, stand, j, n = 0.0, 0.0, 0, 0, 0
+    while s < end:
+        if n >= n_max or j + 2 >= n_max:
+            return out_s[:0], out_k[:0], -1
+        k = min(np.searchsorted(ends, s, side="right"), last)
         if stand > 0:
             stand -= 1
             v = 0.0
-        elif urban and s >= next_stop - 0.5 * v * v / dec:  # braking for the junction
+        elif urban[k] and s >= next_stop - 0.5 * v * v / dec:  # braking for the junction
             v = max(v - dec, 0.0)
             if v == 0.0:
-                if rng.uniform() < 0.4:
-                    stand = int(rng.uniform(10.0, 90.0))
-                next_stop = s + rng.uniform(300.0, 1500.0)
+                j += 1
+                if u[j - 1] < 0.4:
+                    j += 1
+                    stand = int(10.0 + 80.0 * u[j - 1])
+                j += 1
+                next_stop = s + (300.0 + 1200.0 * u[j - 1])
         else:
-            v = min(v + acc, target) if v < target else max(v - dec, target)
-            if not urban:
-                next_stop = max(next_stop, s + rng.uniform(300.0, 1500.0))
+            v = min(v + acc, target[k]) if v < target[k] else max(v - dec, target[k])
+            if not urban[k]:
+                j += 1
+                next_stop = max(next_stop, s + (300.0 + 1200.0 * u[j - 1]))
             v = max(v, 1.0)
         s += v
-        out_s.append(min(s, ends[-1]))
-        out_k.append(k)
-    return np.asarray(out_s), np.asarray(out_k)
+        out_s[n] = min(s, end)
+        out_k[n] = k
+        n += 1
+    return out_s[:n].copy(), out_k[:n].copy(), j
+
+
+@jit
+def _wander(e0, a, kick):  # pragma: no cover - compiled
+    """The receiver's slow altitude error: ``e[0] = e0``, ``e[i] = a e[i-1] + kick[i]`` [m]."""
+    e = np.empty(kick.size)
+    if kick.size:
+        e[0] = e0
+    for i in range(1, kick.size):
+        e[i] = a * e[i - 1] + kick[i]
+    return e
 
 
 def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
@@ -375,18 +421,14 @@ def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
     a = math.exp(-1.0 / GPS_WANDER_S)
     sig = rng.uniform(*GPS_WANDER_M)
     e0 = rng.normal(0.0, sig)
-    kick = rng.normal(0.0, sig * math.sqrt(1.0 - a * a), s.size).tolist()
-    el = [e0] * s.size
-    for i in range(1, s.size):
-        el[i] = a * el[i - 1] + kick[i]
-    e = np.array(el)
+    e = _wander(e0, a, rng.normal(0.0, sig * math.sqrt(1.0 - a * a), s.size))
     z = z + e + rng.normal(0.0, rng.uniform(*GPS_SCATTER_M), s.size)
     lon, lat = _straight_polyline(rng, port, corridor, s)
     standing = np.concatenate([[False], np.diff(s) < 0.01])
     jit = rng.normal(0.0, GPS_JITTER_M, (2, s.size)) * standing
     lat = lat + jit[0] / 110_574.0
     lon = lon + jit[1] / (111_320.0 * np.cos(np.radians(lat)))
-    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
+    xyz = np.column_stack([rounded(lon, 6), rounded(lat, 6), rounded(z, 1)])
     feats = []
     cut = np.concatenate([[0], np.flatnonzero(np.diff(k) != 0) + 1, [s.size]])
     for a0, b0 in zip(cut[:-1], cut[1:], strict=True):
@@ -397,7 +439,7 @@ def telematics_geojson(port: Port, spec: RouteSpec) -> dict:
         else:
             props["highway"] = cls
         i0 = max(int(a0) - 1, 0)  # sections share their joint fix
-        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, int(b0))]
+        coords = xyz[i0:int(b0)].tolist()
         if len(coords) >= 2:
             feats.append({"type": "Feature", "properties": props,
                           "geometry": {"type": "LineString", "coordinates": coords}})

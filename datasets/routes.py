@@ -153,14 +153,14 @@ def generate_geojson(port: Port, spec: RouteSpec) -> dict:
     corridor = _corridor(rng, port)
     lon, lat = _polyline(rng, port, corridor, n)
     z = _elevation(rng, port, corridor, s)
-    lon_r, lat_r, z_r = rounded(lon, 6), rounded(lat, 6), rounded(z, 1)
+    xyz = np.column_stack([rounded(lon, 6), rounded(lat, 6), rounded(z, 1)])
     feats: list[dict] = []
     stops: list[tuple[float, str, float]] = []
     start = 0.0
     for length, limit, road in secs:
         i0 = int(np.searchsorted(s, start - 1e-6))
         i1 = min(int(np.searchsorted(s, start + length)), n - 1)
-        coords = [[lon_r[i], lat_r[i], z_r[i]] for i in range(i0, max(i1, i0 + 1) + 1)]
+        coords = xyz[i0:max(i1, i0 + 1) + 1].tolist()
         feats.append({"type": "Feature",
                       "properties": {"speed_limit_kph": round(float(limit), 3), "highway": road},
                       "geometry": {"type": "LineString", "coordinates": coords}})
