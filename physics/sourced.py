@@ -126,9 +126,27 @@ _UNIT_WORDS = {"kg": "kg", "kgm2": "kg m^2", "kwh": "kWh", "kw": "kW", "w": "W",
                "mol": "mol", "kwh_per_kwh": "kWh/kWh"}
 
 
+_SECTIONS: dict[tuple, Any] = {}  # (class, where, repr of the data) -> its checked object
+_SECTIONS_MAX = 512
+
+
 def section(cls: type, data: Any, where: str) -> Any:
+    """The checked, frozen ``cls`` of a parameter section's sourced leaves.  A section read
+    before with the same data (the same values and sources, in the same order: a truck's
+    sections that a scaled variant leaves as they are) gives the object made then."""
     if not isinstance(data, dict):
         raise ParameterError(f"missing section [{where}]")
+    key = (cls, where, repr(data))
+    hit = _SECTIONS.get(key)
+    if hit is None:
+        hit = _section(cls, data, where)
+        if len(_SECTIONS) >= _SECTIONS_MAX:
+            _SECTIONS.pop(next(iter(_SECTIONS)))
+        _SECTIONS[key] = hit
+    return hit
+
+
+def _section(cls: type, data: dict, where: str) -> Any:
     names = [f.name for f in fields(cls)]
     for key in data:
         if key not in names:
@@ -153,7 +171,9 @@ def section(cls: type, data: Any, where: str) -> Any:
 
 
 def _in_range(name: str, value: Any, low: float, high: float, unit: str) -> None:
-    a = np.atleast_1d(np.asarray(value, dtype=float))  # converted and finite already
+    if type(value) is float and low <= value <= high:  # converted and finite already
+        return
+    a = np.atleast_1d(np.asarray(value, dtype=float))
     bad = a[(a < low) | (a > high)]
     if bad.size:
         u = f" {unit}" if unit else ""

@@ -71,11 +71,12 @@ def scaled_truck(truck: str | Path, *, drag: float = 1.0, mass: float = 1.0,
 
 @lru_cache(maxsize=256)
 def _scaled(truck: str, drag: float, mass: float, power: float):
-    from .library import Merged, read_truck
+    from .library import Merged, read_truck, truck_names
     from .params import _build
+    from .sourced import _copy
 
-    m = read_truck(truck)
-    data = m.data  # a fresh merge of fresh parses (read_toml copies out of its cache)
+    m = _library_merged(truck) if truck in truck_names() else read_truck(truck)
+    data = _copy(m.data)  # its tables new: the scaling below changes them
     kind = _leaf_value(data["vehicle"]["powertrain"])
     for key, factor in (("drag", drag), ("mass", mass), ("power", power)):
         if factor == 1.0:
@@ -90,6 +91,14 @@ def _scaled(truck: str, drag: float, mass: float, power: float):
     except ParameterError as exc:
         raise ParameterError(f"truck {m.name} scaled by drag {drag:g}, mass {mass:g}, power "
                              f"{power:g}: {exc}") from None
+
+
+@lru_cache(maxsize=32)
+def _library_merged(name: str):
+    """A library truck's merged data (the package's files do not change while it runs)."""
+    from .library import read_truck
+
+    return read_truck(name)
 
 
 def _leaf_value(leaf: Any) -> Any:
