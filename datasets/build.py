@@ -24,7 +24,7 @@ import os
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +70,9 @@ class PartitionTask:
     rows: tuple[int, ...] = ()
     simulate: bool = True
     routes_dir: str = ""  # write the route file of each road generated here (local builds)
+    # the design's rows themselves (the builder's), so that a worker process need not draw
+    # the whole design (and import scipy.stats for it) to run one partition
+    runs: pd.DataFrame | None = field(default=None, compare=False)
 
 
 # --------------------------------------------------------------------------- workers
@@ -196,8 +199,11 @@ def simulate_partition(task: PartitionTask) -> pd.DataFrame:
     from .design import _validate, powertrain
 
     spec = _validate(task.spec_source, "manifest")
-    design = _design(spec)
-    runs = design.iloc[list(task.rows)] if task.rows else design.iloc[task.start:task.stop]
+    if task.runs is not None:
+        runs = task.runs
+    else:
+        design = _design(spec)
+        runs = design.iloc[list(task.rows)] if task.rows else design.iloc[task.start:task.stop]
     scen, rows = [], []
     tv = runs["terminal_visit"] if "terminal_visit" in runs.columns else None
     has = set(runs.columns)
@@ -545,7 +551,7 @@ def _build(spec, out, workers, scheduler, client, resume, progress) -> dict:
     # this file system, so there the files are written here, while the workers simulate
     here = "" if client is not None else str(out / "routes")
     tasks = [PartitionTask(spec.source, i, 0, 0, tuple(int(x) for x in chunks[i]),
-                           routes_dir=here)
+                           routes_dir=here, runs=design.iloc[chunks[i]])
              for i in range(n_parts) if i not in keep]
     execution = {"scheduler": scheduler or "local", "workers": workers}
     parts = dict(keep)

@@ -76,13 +76,15 @@ def _scaled(truck: str, drag: float, mass: float, power: float):
     from .sourced import _copy
 
     m = _library_merged(truck) if truck in truck_names() else read_truck(truck)
-    data = _copy(m.data)  # its tables new: the scaling below changes them
-    kind = _leaf_value(data["vehicle"]["powertrain"])
-    for key, factor in (("drag", drag), ("mass", mass), ("power", power)):
-        if factor == 1.0:
-            continue
-        items = _SCALED[key].get("both", []) + _SCALED[key].get(kind, [])
-        for sec, name, exponent in items:
+    kind = _leaf_value(m.data["vehicle"]["powertrain"])
+    factors = [(key, f) for key, f in (("drag", drag), ("mass", mass), ("power", power))
+               if f != 1.0]
+    # the sections the scaling changes are new tables; the others are the merged truck's own
+    # (never changed: building a truck only reads its data)
+    touched = {sec for key, _f in factors for sec, _n, _e in _items(key, kind)}
+    data = {sec: (_copy(v) if sec in touched else v) for sec, v in m.data.items()}
+    for key, factor in factors:
+        for sec, name, exponent in _items(key, kind):
             _scale(data, sec, name, factor ** exponent, f"{key} x{factor:g}")
     scaled = Merged(scaled_name(m.name, drag, mass, power), m.path, data, list(m.chain),
                     dict(m.origin))
@@ -91,6 +93,11 @@ def _scaled(truck: str, drag: float, mass: float, power: float):
     except ParameterError as exc:
         raise ParameterError(f"truck {m.name} scaled by drag {drag:g}, mass {mass:g}, power "
                              f"{power:g}: {exc}") from None
+
+
+def _items(key: str, kind: str) -> list[tuple[str, str, int]]:
+    """(section, parameter, exponent) of the values factor ``key`` scales on a ``kind`` truck."""
+    return _SCALED[key].get("both", []) + _SCALED[key].get(kind, [])
 
 
 @lru_cache(maxsize=32)
