@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from dray.physics.threads import threads
-
 from .features import MONOTONE_INCREASING
 
 
@@ -53,7 +51,7 @@ class GBMRegressor:
             num_leaves=self.num_leaves, min_child_samples=self.min_child_samples,
             subsample=self.subsample, subsample_freq=1, colsample_bytree=self.colsample_bytree,
             reg_lambda=self.reg_lambda, monotone_constraints=mono,
-            monotone_constraints_method="advanced", random_state=self.seed, n_jobs=threads(),
+            monotone_constraints_method="advanced", random_state=self.seed, n_jobs=1,
             deterministic=True, force_row_wise=True, verbose=-1)
         kw = {}
         if X_val is not None:
@@ -162,7 +160,7 @@ class MLPRegressor:
         """Train ``n_members`` networks from different seeds; the model is their mean (in log)."""
         import torch
 
-        torch.set_num_threads(threads())
+        torch.set_num_threads(1)  # the same model on any machine (see train.fit_models)
         members = []
         for k in range(self.n_members):
             self._fit_one(X, y, X_val, y_val, self.seed * 1000 + k)
@@ -170,6 +168,19 @@ class MLPRegressor:
         self.members_ = members
         self.net_ = _Mean(members)
         return self
+
+    def __getstate__(self) -> dict:
+        """Picklable (a fitted model crosses processes, see ``train.fit_models``): the members
+        travel, their mean is made again on arrival."""
+        state = dict(self.__dict__)
+        if "members_" in state:
+            state.pop("net_", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if "members_" in state:
+            self.net_ = _Mean(self.members_)
 
     def _fit_one(self, X, y, X_val, y_val, seed):
         import torch
@@ -193,7 +204,9 @@ class MLPRegressor:
         xt, yt = prep(Xa, y)
         xv, yv = prep(X_val, y_val) if X_val is not None else (xt, yt)
         net = self._net(self.n_features_in_)
-        opt = torch.optim.AdamW(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        # foreach: the update of all tensors at once (the same numbers as one by one, faster)
+        opt = torch.optim.AdamW(net.parameters(), lr=self.lr, weight_decay=self.weight_decay,
+                                foreach=True)
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=self.epochs)
         gen = torch.Generator().manual_seed(seed)
         best, best_state, bad = np.inf, None, 0

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from dray.physics.threads import ENV as THREADS_ENV
 from dray.physics.vocabulary import Truck
 
 from .export import conformal_interval, fit_envelope
@@ -162,7 +163,6 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     from dray.datasets.build import dataset_label, read_dataset, read_manifest
 
     from .export import save_model
-    from .models import GBMRegressor, MLPRegressor
 
     out = Path(out)
     data_arg = data
@@ -182,15 +182,21 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
               "holdout": dataset_label(ho_path) if ho_path else None, "models": []}
     index = {"models": [], "default": {}}
     plots = {}
+    prepared = {}
     for truck in Truck:
         rows = truck_rows(df, truck)
         if len(rows) < 50:
             log(f"skipping {truck}: only {len(rows)} trips")
             continue
-        per, unit, trip, trip_unit = TARGETS[truck]
         X = from_stats(rows, truck)
-        y = rows[per].to_numpy(float)
-        fit, val, cal, test = _split(rows, seed)
+        y = rows[TARGETS[truck][0]].to_numpy(float)
+        prepared[truck] = (rows, X, y, *_split(rows, seed))
+    # the four fits (the slow part) side by side, each on one thread (see fit_models)
+    fitted = fit_models({(truck, family): (X.iloc[fit], y[fit], X.iloc[val], y[val])
+                         for truck, (_r, X, y, fit, val, _c, _t) in prepared.items()
+                         for family in families}, seed, quick)
+    for truck, (rows, X, y, fit, _val, cal, test) in prepared.items():
+        per, unit, trip, trip_unit = TARGETS[truck]
         base = Baselines().fit(rows.iloc[fit], truck)
         # the interval and the envelope threshold: every trip on a road no fitting decision saw
         # (the calibration roads and the route-split test roads: 26 % of the roads)
@@ -199,13 +205,8 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
         best = None
         for family in families:
             t0 = time.perf_counter()
-            if family == "gbm":
-                est = (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
-                       else GBMRegressor(seed=seed))
-            else:
-                est = (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
-                       else MLPRegressor(seed=seed))
-            est.fit(X.iloc[fit], y[fit], X.iloc[val], y[val])  # early stopping on val
+            est, fit_s = fitted[truck, family]
+            t0 -= fit_s  # the time it took to fit counts in the line below
             rel = y[conf] / est.predict(X.iloc[conf]) - 1.0  # calibrated on unseen roads
             interval = {**conformal_interval(X.iloc[conf], rel, families_of(rows.iloc[conf]),
                                              *INTERVAL),
@@ -259,6 +260,56 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     (rep_dir / "report.json").write_text(json.dumps(report, indent=1) + "\n")
     (rep_dir / "report.md").write_text(report_markdown(report))
     return report
+
+
+def _estimator(family: str, seed: int, quick: bool):
+    from .models import GBMRegressor, MLPRegressor
+
+    if family == "gbm":
+        return (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
+                else GBMRegressor(seed=seed))
+    return (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
+            else MLPRegressor(seed=seed))
+
+
+def _fit_one(family: str, seed: int, quick: bool, data: tuple):
+    """One model fitted (early stopping on the validation part): (estimator, seconds)."""
+    t0 = time.perf_counter()
+    X_fit, y_fit, X_val, y_val = data
+    est = _estimator(family, seed, quick).fit(X_fit, y_fit, X_val, y_val)
+    return est, time.perf_counter() - t0
+
+
+def _fit_worker_init() -> None:  # pragma: no cover - runs in the pool's processes
+    os.environ[THREADS_ENV] = "1"
+    from dray.datasets.build import _die_with_parent
+
+    _die_with_parent()
+
+
+def fit_models(jobs: dict, seed: int, quick: bool) -> dict:
+    """Fit each job's model: ``{(truck, family): (X_fit, y_fit, X_val, y_val)}`` ->
+    ``{(truck, family): (estimator, seconds)}``.
+
+    Every model fits on one thread (torch's and LightGBM's): the fits are small enough that
+    a second thread hardly speeds one up (an MLP's step costs torch's per-operation overhead
+    more than arithmetic), and the model is then the same on any machine.  The fits run side
+    by side instead, on up to ``$DRAY_THREADS`` processes (default: the CPUs this process
+    may use), the slowest (the MLPs) first; with one, in this process.
+    """
+    from dray.physics.threads import threads
+
+    order = sorted(jobs, key=lambda k: k[1] != "mlp")
+    workers = min(threads(), len(order))
+    if workers <= 1:
+        return {k: _fit_one(k[1], seed, quick, jobs[k]) for k in order}
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_fit_worker_init) as pool:
+        futs = {k: pool.submit(_fit_one, k[1], seed, quick, jobs[k]) for k in order}
+        return {k: f.result() for k, f in futs.items()}
 
 
 def _check_onnx(out: Path, truck: str, name: str, X: pd.DataFrame, est) -> None:

@@ -2,7 +2,7 @@
 
 The suite's worker processes compute on one thread each (tests/conftest.py), so the
 threaded paths -- the simulator's spans, the route grids laid out side by side, big ONNX
-batches in slices, LightGBM's and torch's training -- are run here on two threads and
+batches in slices, the models fitted side by side -- are run here on two threads and
 compared with one.
 """
 
@@ -86,28 +86,39 @@ def test_big_onnx_batches_in_slices_on_threads_equal_one_session_run(monkeypatch
         np.testing.assert_array_equal(got, whole)
 
 
-@pytest.mark.parametrize("kind", ["gbm", "mlp"])
-def test_training_on_two_threads_gives_the_model_of_one(monkeypatch, kind):
-    """LightGBM is deterministic in its thread count (``deterministic=True``); torch's
-    reductions may sum in another order, so its model agrees to a part in 1e5 of the
-    prediction."""
-    from dray.surrogate.models import GBMRegressor, MLPRegressor
+def test_models_fitted_side_by_side_in_processes_equal_those_fitted_here(monkeypatch):
+    """``fit_models``: with two threads the fits run in two processes, each on one thread;
+    with one, here.  Each model fits on one thread either way, so the models are the
+    same to the last bit, and a model was learnt.  (Gradient-boosted trees: the MLPs cross
+    the processes in tests/test_surrogate.py, whose models are trained this way.)"""
+    from dray.surrogate.train import fit_models
 
     rng = np.random.default_rng(0)
     X = pd.DataFrame(rng.uniform(0, 1, (600, 4)), columns=["a", "b", "c", "d"])
     y = np.exp(1 + X.a - 0.5 * X.b + 0.2 * X.c * X.d + rng.normal(0, 0.01, 600))
-
-    def fit():
-        est = (GBMRegressor(n_estimators=200, seed=1) if kind == "gbm"
-               else MLPRegressor(seed=1, epochs=15, n_members=1, patience=20))
-        return est.fit(X[:500], y[:500], X[500:], y[500:]).predict(X[500:])
-
+    data = (X[:500], y[:500], X[500:], y[500:])
+    jobs = {("electric", "gbm"): data, ("diesel", "gbm"): data}
     monkeypatch.setenv(ENV, "1")
-    one = fit()
+    here = fit_models(jobs, 1, quick=True)
     monkeypatch.setenv(ENV, "2")
-    two = fit()
-    if kind == "gbm":
-        np.testing.assert_array_equal(one, two)
-    else:
-        np.testing.assert_allclose(one, two, rtol=1e-5)
-    assert np.corrcoef(one, y[500:])[0, 1] > 0.9  # a model was learnt
+    pool = fit_models(jobs, 1, quick=True)
+    assert set(here) == set(pool) == set(jobs)
+    for k in jobs:
+        a, b = here[k][0].predict(X[500:]), pool[k][0].predict(X[500:])
+        np.testing.assert_array_equal(a, b)
+        assert np.corrcoef(a, y[500:])[0, 1] > 0.9
+
+
+def test_a_fitted_mlp_crosses_processes_whole():
+    """What a pool process sends back: the pickled ensemble predicts what it did."""
+    import pickle
+
+    from dray.surrogate.models import MLPRegressor
+
+    rng = np.random.default_rng(1)
+    X = pd.DataFrame(rng.uniform(0, 1, (300, 3)), columns=["a", "b", "c"])
+    y = np.exp(1 + X.a - X.b)
+    est = MLPRegressor(seed=2, epochs=5, n_members=2, patience=5).fit(X, y)
+    back = pickle.loads(pickle.dumps(est))
+    np.testing.assert_array_equal(back.predict(X), est.predict(X))
+    assert len(back.members_) == 2
