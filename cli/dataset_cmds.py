@@ -23,7 +23,9 @@ def build_cmd(
     spec: Annotated[str, typer.Option(help="Built-in spec (default, holdout) or a TOML file.")] = "default",
     n: Annotated[int | None, typer.Option(help="Number of trips (overrides the spec).")] = None,
     seed: Annotated[int | None, typer.Option(help="Seed (overrides the spec).")] = None,
-    workers: Annotated[int, typer.Option(help="Local worker processes.")] = 2,
+    workers: Annotated[int | None, typer.Option(
+        help="Local worker processes [default: $DRAY_THREADS, else the CPUs dray may use].",
+        show_default=False)] = None,
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT "
                                                       "(runs the work on that cluster).")] = None,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted build in --out.")] = False,
@@ -35,6 +37,10 @@ def build_cmd(
     from dray.datasets.build import build_dataset
     from dray.datasets.design import load_spec
 
+    if workers is None:
+        from dray.physics.threads import threads
+
+        workers = threads()
     if not 1 <= workers <= 256:
         raise DrayUsageError(f"--workers {workers} is outside the valid range 1..256")
     sp = load_spec(spec, n=n, seed=seed, sets=set_ or [])

@@ -122,3 +122,23 @@ def test_a_fitted_mlp_crosses_processes_whole():
     back = pickle.loads(pickle.dumps(est))
     np.testing.assert_array_equal(back.predict(X), est.predict(X))
     assert len(back.members_) == 2
+
+
+def test_dataset_build_takes_its_workers_from_the_thread_count(tmp_path):
+    """``dray dataset build`` without ``--workers``: $DRAY_THREADS processes; a bad value is
+    one line naming it, exit 2, and nothing written."""
+    from .conftest import ROOT, run_dray
+
+    spec = str(ROOT / "tests" / "specs" / "small.toml")
+    bad = run_dray("dataset", "build", "--spec", spec, "--out", str(tmp_path / "b"),
+                   env={ENV: "many"})
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().count("\n") == 0 and "DRAY_THREADS='many'" in bad.stderr
+    assert not (tmp_path / "b").exists()
+    ok = run_dray("dataset", "build", "--spec", spec, "--out", str(tmp_path / "o"), "--n", "8",
+                  "--quiet", env={ENV: "2"})
+    assert ok.returncode == 0, ok.stderr
+    import json
+
+    man = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert man["execution"] == {"scheduler": "local", "workers": 2}
