@@ -77,6 +77,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_serve.py
 	$(PY) benchmarks/bench_startup.py
 	$(PY) benchmarks/bench_fleet.py
+	$(PY) benchmarks/bench_demo.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
