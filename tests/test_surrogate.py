@@ -8,6 +8,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from dray.datasets.build import build_dataset, read_dataset
@@ -374,3 +375,18 @@ def test_conformal_interval_takes_the_widest_route_family_per_band():
                                   "stops_per_km": np.array([0.0, 1.0, 0.0])})
     assert hi[1] == pytest.approx(iv["strata"][0]["rel_high"])  # 50 km: the 30-120 km band
     assert hi[0] == pytest.approx(iv["rel_high"])  # no calibration trips under 30 km: pooled
+
+
+def test_a_fitted_mlp_crosses_processes_whole():
+    """What a pool process sends back: the pickled ensemble predicts what it did."""
+    import pickle
+
+    from dray.surrogate.models import MLPRegressor
+
+    rng = np.random.default_rng(1)
+    X = pd.DataFrame(rng.uniform(0, 1, (300, 3)), columns=["a", "b", "c"])
+    y = np.exp(1 + X.a - X.b)
+    est = MLPRegressor(seed=2, epochs=5, n_members=2, patience=5).fit(X, y)
+    back = pickle.loads(pickle.dumps(est))
+    np.testing.assert_array_equal(back.predict(X), est.predict(X))
+    assert len(back.members_) == 2

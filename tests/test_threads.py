@@ -89,8 +89,8 @@ def test_big_onnx_batches_in_slices_on_threads_equal_one_session_run(monkeypatch
 def test_models_fitted_side_by_side_in_processes_equal_those_fitted_here(monkeypatch):
     """``fit_models``: with two threads the fits run in two processes, each on one thread;
     with one, here.  Each model fits on one thread either way, so the models are the
-    same to the last bit, and a model was learnt.  (Gradient-boosted trees: the MLPs cross
-    the processes in tests/test_surrogate.py, whose models are trained this way.)"""
+    same to the last bit, and a model was learnt.  (Gradient-boosted trees, cheap to fit;
+    the pickled MLP ensemble is tested in tests/test_surrogate.py, where torch is loaded.)"""
     from dray.surrogate.train import fit_models
 
     rng = np.random.default_rng(0)
@@ -109,25 +109,12 @@ def test_models_fitted_side_by_side_in_processes_equal_those_fitted_here(monkeyp
         assert np.corrcoef(a, y[500:])[0, 1] > 0.9
 
 
-def test_a_fitted_mlp_crosses_processes_whole():
-    """What a pool process sends back: the pickled ensemble predicts what it did."""
-    import pickle
+def test_dataset_build_takes_its_workers_from_the_thread_count(tmp_path, monkeypatch):
+    """``dray dataset build`` without ``--workers``: $DRAY_THREADS processes (the build itself
+    is the dataset tests'); a bad value is one line naming it, exit 2, nothing written."""
+    import dray.datasets.build as build
 
-    from dray.surrogate.models import MLPRegressor
-
-    rng = np.random.default_rng(1)
-    X = pd.DataFrame(rng.uniform(0, 1, (300, 3)), columns=["a", "b", "c"])
-    y = np.exp(1 + X.a - X.b)
-    est = MLPRegressor(seed=2, epochs=5, n_members=2, patience=5).fit(X, y)
-    back = pickle.loads(pickle.dumps(est))
-    np.testing.assert_array_equal(back.predict(X), est.predict(X))
-    assert len(back.members_) == 2
-
-
-def test_dataset_build_takes_its_workers_from_the_thread_count(tmp_path):
-    """``dray dataset build`` without ``--workers``: $DRAY_THREADS processes; a bad value is
-    one line naming it, exit 2, and nothing written."""
-    from .conftest import ROOT, run_dray
+    from .conftest import ROOT, dray_main, run_dray
 
     spec = str(ROOT / "tests" / "specs" / "small.toml")
     bad = run_dray("dataset", "build", "--spec", spec, "--out", str(tmp_path / "b"),
@@ -135,10 +122,16 @@ def test_dataset_build_takes_its_workers_from_the_thread_count(tmp_path):
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert bad.stderr.strip().count("\n") == 0 and "DRAY_THREADS='many'" in bad.stderr
     assert not (tmp_path / "b").exists()
-    ok = run_dray("dataset", "build", "--spec", spec, "--out", str(tmp_path / "o"), "--n", "8",
-                  "--quiet", env={ENV: "2"})
-    assert ok.returncode == 0, ok.stderr
-    import json
+    seen = []
 
-    man = json.loads((tmp_path / "o" / "manifest.json").read_text())
-    assert man["execution"] == {"scheduler": "local", "workers": 2}
+    def fake_build(sp, out, *, workers, **kw):
+        seen.append(workers)
+        return {"rows": 0, "partitions": [], "complete": True}
+
+    monkeypatch.setattr(build, "build_dataset", fake_build)
+    for n in ("3", "1"):
+        monkeypatch.setenv(ENV, n)
+        dray_main("dataset", "build", "--spec", spec, "--out", str(tmp_path / n), "--quiet")
+    dray_main("dataset", "build", "--spec", spec, "--out", str(tmp_path / "w"), "--quiet",
+              "--workers", "2")
+    assert seen == [3, 1, 2]
