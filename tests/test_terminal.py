@@ -136,7 +136,7 @@ def test_a_designs_visits_and_short_trips_beside_the_published_statistics(tmp_pa
     from dray.datasets.report import duty_table, published_duty, write_report
 
     spec = load_spec("default", n=200, sets=["terminal_visit=sampled"])
-    build_dataset(spec, tmp_path / "d", workers=2)
+    build_dataset(spec, tmp_path / "d")
     df = read_dataset(tmp_path / "d")
     total = df.terminal_queue_min + df.terminal_min
     pub = published_duty()["pierpass_2011"]
@@ -148,7 +148,7 @@ def test_a_designs_visits_and_short_trips_beside_the_published_statistics(tmp_pa
     hh = published_duty()
     assert (gen.mean_speed_kph > hh["hhddt_creep"]["mean_speed_kph"]).all()
     assert (gen.mean_speed_kph < hh["hhddt_cruise"]["mean_speed_kph"]).all()
-    none = build_dataset(load_spec("default", n=60), tmp_path / "n", workers=2)
+    none = build_dataset(load_spec("default", n=60), tmp_path / "n")
     assert none["rows"] == 60
     plain = duty_table(read_dataset(tmp_path / "n")).set_index("trips")
     visit_idle = gen.idle_share.min()
