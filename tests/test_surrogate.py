@@ -377,6 +377,7 @@ def test_conformal_interval_takes_the_widest_route_family_per_band():
     assert hi[0] == pytest.approx(iv["rel_high"])  # no calibration trips under 30 km: pooled
 
 
+@pytest.mark.slow
 def test_a_fitted_mlp_crosses_processes_whole():
     """What a pool process sends back: the pickled ensemble predicts what it did."""
     import pickle

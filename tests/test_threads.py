@@ -49,6 +49,7 @@ def _trips(n: int):
             for k in range(n) for pt in ("electric", "diesel")]
 
 
+@pytest.mark.slow
 def test_simulated_batches_on_two_threads_equal_one_bit_for_bit(monkeypatch):
     """18 trips per powertrain: the step loops' spans run on two threads and the route grids
     are laid out on two (``_on_grids`` threads from 16 trips); each trip writes only its own
@@ -86,6 +87,7 @@ def test_big_onnx_batches_in_slices_on_threads_equal_one_session_run(monkeypatch
         np.testing.assert_array_equal(got, whole)
 
 
+@pytest.mark.slow
 def test_models_fitted_side_by_side_in_processes_equal_those_fitted_here(monkeypatch):
     """``fit_models``: with two threads the fits run in two processes, each on one thread;
     with one, here.  Each model fits on one thread either way, so the models are the
@@ -109,6 +111,7 @@ def test_models_fitted_side_by_side_in_processes_equal_those_fitted_here(monkeyp
         assert np.corrcoef(a, y[500:])[0, 1] > 0.9
 
 
+@pytest.mark.slow
 def test_dataset_build_takes_its_workers_from_the_thread_count(tmp_path, monkeypatch):
     """``dray dataset build`` without ``--workers``: $DRAY_THREADS processes (the build itself
     is the dataset tests'); a bad value is one line naming it, exit 2, nothing written."""
