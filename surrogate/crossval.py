@@ -36,19 +36,10 @@ BY = ("truck", "route_family")
 INTERVAL = (0.05, 0.95)
 
 
-def _estimator(family: str, seed: int, quick: bool):
-    from .models import GBMRegressor, MLPRegressor
-
-    if family == "gbm":
-        return (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
-                else GBMRegressor(seed=seed))
-    return (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
-            else MLPRegressor(seed=seed))
-
-
 def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", seed: int = 0,
                   quick: bool = False, log: Callable[[str], None] = print) -> list[dict]:
     """One result per level of ``by`` among the ``truck`` powertrain's trips of ``df``."""
+    from .models import make_estimator
     from .train import _split
 
     if by not in BY:
@@ -73,7 +64,7 @@ def leave_one_out(df: pd.DataFrame, by: str, truck: str, family: str = "gbm", se
         fit, val, cal, test = _split(tr_rows, seed)
         cal = np.concatenate([cal, test])  # every trip not used in fitting calibrates
         Xt = X.iloc[train_idx].reset_index(drop=True)
-        est = _estimator(family, seed, quick)
+        est = make_estimator(family, seed, quick)
         est.fit(Xt.iloc[fit], y[train_idx][fit], Xt.iloc[val], y[train_idx][val])
         rel = y[train_idx][cal] / est.predict(Xt.iloc[cal]) - 1.0
         interval = conformal_interval(Xt.iloc[cal], rel, families_of(tr_rows.iloc[cal]),

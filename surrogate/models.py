@@ -295,3 +295,13 @@ def _Mean(members):
             return torch.stack([m(x) for m in self.members], dim=0).mean(dim=0)
 
     return Mean().eval()
+
+
+def make_estimator(family: str, seed: int, quick: bool = False):
+    """The estimator of a model family (``gbm`` or ``mlp``) as training and cross-validation
+    fit it; ``quick``: small models (fewer trees, epochs) for tests."""
+    if family == "gbm":
+        return (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
+                else GBMRegressor(seed=seed))
+    return (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
+            else MLPRegressor(seed=seed))

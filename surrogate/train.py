@@ -262,21 +262,13 @@ def train(data: str | Path | None = None, spec: str = "default", out: str | Path
     return report
 
 
-def _estimator(family: str, seed: int, quick: bool):
-    from .models import GBMRegressor, MLPRegressor
-
-    if family == "gbm":
-        return (GBMRegressor(seed=seed, n_estimators=300, learning_rate=0.1) if quick
-                else GBMRegressor(seed=seed))
-    return (MLPRegressor(seed=seed, epochs=60, n_members=2, patience=20) if quick
-            else MLPRegressor(seed=seed))
-
-
 def _fit_one(family: str, seed: int, quick: bool, data: tuple):
     """One model fitted (early stopping on the validation part): (estimator, seconds)."""
+    from .models import make_estimator
+
     t0 = time.perf_counter()
     X_fit, y_fit, X_val, y_val = data
-    est = _estimator(family, seed, quick).fit(X_fit, y_fit, X_val, y_val)
+    est = make_estimator(family, seed, quick).fit(X_fit, y_fit, X_val, y_val)
     return est, time.perf_counter() - t0
 
 
