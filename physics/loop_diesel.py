@@ -130,7 +130,10 @@ def _step(p, s, tab, led, g):
     return GO, s_new, v_new
 
 
-@jit_inline
+# a function of its own, not inlined into ``run``: numba's inlining copies the callee's
+# whole IR (here the step and every component in it), which made the loop's compile
+# 2-4 s longer, and one call per trip costs nothing; no reference counting, as ``run``
+@njit(cache=True, nogil=True, _nrt=False)
 def _trip(b, P, G, T, S, L, H):
     p = (P.motion[b], P.road[b], P.tyre[b], P.driver[b], P.amt[b], P.engine[b],
          P.diesel_aux[b], P.driveline[b])
