@@ -286,7 +286,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
 def test_datasets_pool_workers_die_with_a_killed_build(tmp_path):
     """Issue 10: after kill -9 of dray dataset build its workers lived on for a minute."""
-    spec = str(SPECS / "resume.toml")
+    spec = str(SPECS / "long.toml")
     exe = Path(sys.executable).with_name("dray")
     proc = subprocess.Popen([str(exe), "dataset", "build", "--spec", spec, "--out",
                              str(tmp_path / "o"), "--workers", "2", "--quiet"],
@@ -299,6 +299,7 @@ def test_datasets_pool_workers_die_with_a_killed_build(tmp_path):
         time.sleep(0.05)
     assert len(workers) >= 2, "the pool did not start"
     time.sleep(1.0)  # the workers are running their initializer or a partition
+    assert proc.poll() is None, "the build finished before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
     deadline = time.time() + 10

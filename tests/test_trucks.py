@@ -203,6 +203,10 @@ def test_bad_truck_files_through_the_cli(tmp_path, case):
         assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("dray: error: ") and f.name in lines[0]
+
+
+@pytest.mark.slow
+def test_unknown_and_missing_trucks_through_the_cli(tmp_path):
     r = run_dray("simulate", str(CYCLES / "EPA_Ph2_transient.csv"), "--truck", "tesla_semy")
     assert r.returncode == 2 and "unknown truck 'tesla_semy'" in r.stderr
     r = run_dray("trucks", "check", str(tmp_path / "missing.toml"))
