@@ -251,7 +251,9 @@ def envelope_widening(env: Envelope | None, m: np.ndarray) -> tuple[np.ndarray, 
     return np.sqrt(np.maximum(d2 / env.threshold_d2, 1.0)), d2
 
 
-THREADED_ROWS = 50_000  # rows per thread beyond which a batch is predicted on several threads
+# rows per thread at least when a batch is predicted in slices on several threads (a fleet
+# chunk's 100,000 trips run on two)
+THREADED_ROWS = 20_000
 
 
 @dataclass
@@ -290,9 +292,7 @@ class Predictor:
         out: list[list[str]] = [[] for _ in range(_column(X, "route_distance_km").size)]
         for f in self.card["features"]:
             col = _column(X, f["name"])
-            bad = ((col < f["train_min"] - 1e-9) | (col > f["train_max"] + 1e-9)
-                   | ~np.isfinite(col))
-            for i in np.flatnonzero(bad):
+            for i in np.flatnonzero(~_inside(f, col)):
                 out[i].append(range_message(f, col[i]))
         return out
 
@@ -300,8 +300,7 @@ class Predictor:
         """Per row: every feature finite and inside the model's training range."""
         ok = np.ones(_column(X, "route_distance_km").size, dtype=bool)
         for f in self.card["features"]:
-            col = _column(X, f["name"])
-            ok &= (col >= f["train_min"] - 1e-9) & (col <= f["train_max"] + 1e-9)
+            ok &= _inside(f, _column(X, f["name"]))
         return ok
 
     def _matrix64(self, X: pd.DataFrame | dict) -> np.ndarray:
@@ -315,22 +314,12 @@ class Predictor:
                 [np.asarray(X[n], np.float64) for n in self.feature_names]).astype(np.float32))
         return np.ascontiguousarray(X[self.feature_names].to_numpy(np.float32))
 
+    def _log_per_100km(self, Xa: np.ndarray) -> np.ndarray:
+        return self.session.run(None, {"features": Xa})[0].reshape(-1)
+
     def predict_per_100km(self, X: pd.DataFrame | dict) -> np.ndarray:
         Xa = self._matrix(X)
-        n = len(Xa)
-        threads = min(cpu_threads(), n // THREADED_ROWS)
-        if threads < 2:
-            out = self.session.run(None, {"features": Xa})[0].reshape(-1)
-        else:  # a session runs on one thread; big batches in slices side by side (no GIL)
-            from concurrent.futures import ThreadPoolExecutor
-
-            edges = np.linspace(0, n, threads + 1).astype(int)
-            with ThreadPoolExecutor(threads) as pool:
-                parts = pool.map(lambda ab: self.session.run(None, {"features": Xa[ab[0]:ab[1]]}
-                                                             )[0].reshape(-1),
-                                 zip(edges[:-1], edges[1:], strict=True))
-                out = np.concatenate(list(parts))
-        return np.exp(out.astype(np.float64))
+        return np.exp(_sliced(self._log_per_100km, Xa).astype(np.float64))
 
     def predict_per_100km_rowwise(self, X: pd.DataFrame | dict) -> np.ndarray:
         """As :meth:`predict_per_100km`, one session call per row: bit-identical to predicting
@@ -346,35 +335,82 @@ class Predictor:
         return pd.DataFrame(self.predict_arrays(X, strict))
 
     def predict_arrays(self, X: pd.DataFrame | dict, strict: bool = False) -> dict:
-        """As :meth:`predict`, as a dict of columns (no pandas)."""
+        """As :meth:`predict`, as a dict of columns (no pandas), with each trip's warnings."""
+        res = self.predict_energy(X, strict)
+        warn = self.row_range_warnings(X)
+        env = self.envelope
+        res["warnings"] = [w + [env.message(d2)] if out else w for w, out, d2 in zip(
+            warn, ~res["in_envelope"], res["envelope_d2"], strict=True)]
+        return res
+
+    def predict_energy(self, X: pd.DataFrame | dict, strict: bool = False) -> dict:
+        """Energy per 100 km and per trip with its interval, and per trip whether every
+        feature lies in the training range (``in_range``) and the trip inside the training
+        envelope (``in_envelope``, squared distance ``envelope_d2``): :meth:`predict_arrays`
+        without the warnings' texts, for batches of any size (a fleet year).  ``strict``
+        refuses the first trip outside the ranges, then the first outside the envelope."""
         missing = [n for n in self.feature_names if n not in X]
         if missing:
             raise ModelError(f"model '{self.name}' needs feature(s) {', '.join(missing)} that "
                              "this version of dray does not compute; retrain it with "
                              f"'{self.card.get('rebuild', 'dray surrogate train')}'")
-        warn = self.row_range_warnings(X)
-        if strict and any(warn):
-            raise OutOfRangeError(next(w for w in warn if w)[0] +
-                                  " (--strict refuses extrapolation)")
-        lo, hi, env_msgs = self.interval_rel(X)
-        if strict and any(env_msgs):
-            raise OutOfRangeError(next(m for m in env_msgs if m) +
+        in_range = self.in_range(X)
+        if strict and not in_range.all():
+            i = int(np.argmin(in_range))
+            first = next(range_message(f, _column(X, f["name"])[i]) for f in self.card["features"]
+                         if not _inside(f, _column(X, f["name"])[i:i + 1])[0])
+            raise OutOfRangeError(first + " (--strict refuses extrapolation)")
+        lo, hi, factor, d2 = self._interval(X)
+        outside = factor > 1.0
+        if strict and outside.any():
+            raise OutOfRangeError(self.envelope.message(d2[int(np.argmax(outside))]) +
                                   " (--strict refuses extrapolation)")
         per = self.predict_per_100km(X)
         trip = per * _column(X, "route_distance_km") / 100.0
         return {"per_100km": per, "energy": trip, "interval_low": trip * (1.0 + lo),
-                "interval_high": trip * (1.0 + hi),
-                "warnings": [w + ([m] if m else []) for w, m in zip(warn, env_msgs,
-                                                                    strict=True)]}
+                "interval_high": trip * (1.0 + hi), "in_range": in_range,
+                "in_envelope": ~outside, "envelope_d2": d2}
+
+    def _interval(self, X) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(relative low, relative high, envelope widening factor, squared envelope distance)
+        per trip: the stratum's bounds times the factor."""
+        lo, hi = interval_bounds(self.card["interval"], X)
+        env = self.envelope
+        if env is None:
+            factor, d2 = np.ones(lo.size), np.zeros(lo.size)
+        else:
+            d2 = _sliced(env.d2, self._matrix64(X))
+            factor = np.sqrt(np.maximum(d2 / env.threshold_d2, 1.0))
+        return lo * factor, hi * factor, factor, d2
 
     def interval_rel(self, X) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """The interval's relative bounds per trip (its stratum's, widened outside the training
         envelope) and the envelope warning of each trip ("" inside)."""
-        lo, hi = interval_bounds(self.card["interval"], X)
-        factor, d2 = envelope_widening(self.envelope, self._matrix64(X))
+        lo, hi, factor, d2 = self._interval(X)
         msgs = [self.envelope.message(d) if f > 1.0 else "" for f, d in zip(factor, d2,
                                                                               strict=True)]
-        return lo * factor, hi * factor, msgs
+        return lo, hi, msgs
+
+
+def _inside(feature: dict, col: np.ndarray) -> np.ndarray:
+    """Per value: finite and inside the card ``feature``'s training range."""
+    return (col >= feature["train_min"] - 1e-9) & (col <= feature["train_max"] + 1e-9)
+
+
+def _sliced(fn, m: np.ndarray) -> np.ndarray:
+    """``fn`` of the rows of ``m`` (a function of each row on its own), a big batch in slices
+    on threads side by side (onnxruntime and numpy release the GIL; a session runs on one
+    thread): :data:`THREADED_ROWS` rows per slice at least, ``$DRAY_THREADS`` at most."""
+    n = len(m)
+    threads = min(cpu_threads(), n // THREADED_ROWS)
+    if threads < 2:
+        return fn(m)
+    from concurrent.futures import ThreadPoolExecutor
+
+    edges = np.linspace(0, n, threads + 1).astype(int)
+    with ThreadPoolExecutor(threads) as pool:
+        parts = pool.map(lambda ab: fn(m[ab[0]:ab[1]]), zip(edges[:-1], edges[1:], strict=True))
+        return np.concatenate(list(parts))
 
 
 def model_dir(path: str | Path | None) -> Path:

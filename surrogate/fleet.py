@@ -373,12 +373,11 @@ def _energy(spec, trips, predictor, empty, top_kg, weather, strict, physics, pro
         trips["in_training_range"] = True
         return
     X = trip_features(spec, trips, empty, top_kg, weather)
-    res = predictor.predict(X, strict=strict)
+    res = predictor.predict_energy(X, strict=strict)
     trips["temp_mean_c"] = X["temp_mean_c"].to_numpy()
-    trips["energy"] = res["energy"].to_numpy()
-    trips["interval_low"] = res["interval_low"].to_numpy()
-    trips["interval_high"] = res["interval_high"].to_numpy()
-    trips["in_training_range"] = predictor.in_range(X)
+    for k in ("energy", "interval_low", "interval_high"):
+        trips[k] = res[k]
+    trips["in_training_range"] = res["in_range"]
 
 
 def _by_truck(spec: FleetSpec, trips: pd.DataFrame, usable: float) -> pd.DataFrame:
