@@ -90,7 +90,8 @@ def weather_summary(route: Route, grid: dict[str, np.ndarray]) -> dict:
         "temp_mean_c": np.sum(w * t_c, axis=-1),
         "temp_min_c": t_c.min(axis=-1),
         "temp_max_c": t_c.max(axis=-1),
-        "temp_start_c": t_c[..., 0],  # the pack and tyres start soaked to this
+        # the pack and tyres start soaked to this (a copy: a view would keep every day's grid)
+        "temp_start_c": t_c[..., 0].copy(),
         "air_density_mean_kgm3": np.sum(w * grid["rho_kgm3"], axis=-1),
         "wind_mps": np.sum(w * grid["wind_mps"], axis=-1),
         "headwind_mean_mps": np.sum(w * head, axis=-1),
