@@ -4,8 +4,10 @@
 
 Each size runs as its own `dray fleet` process (the console script, the shipped models,
 trips written to a temporary folder unless --no-trips) and reports its trips, wall time,
-trips per second end to end (start-up included) and peak resident memory (the process's
-maximum RSS).  Goals (issue 23): resident memory flat in fleet size (<= 2 GB at any size),
+trips per second end to end (start-up included) and peak resident memory: the largest
+process's peak RSS and the peak of dray's processes together (the command and the pool of
+processes predicting its chunks side by side), sampled every 0.1 s.  Goals (issue 23):
+resident memory flat in fleet size (<= 2 GB at any size, all processes),
 >= 100,000 trips/s on 2 cores.
 """
 
@@ -17,7 +19,27 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
+
+
+def _tree_memory_kb(pid: int) -> tuple[int, int]:
+    """(resident memory of a process and all its descendants, the largest peak RSS of any of
+    them) [kB] (Linux /proc: VmRSS, VmHWM)."""
+    total, largest, stack = 0, 0, [pid]
+    while stack:
+        p = stack.pop()
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1])
+                elif line.startswith("VmHWM:"):
+                    largest = max(largest, int(line.split()[1]))
+            for task in Path(f"/proc/{p}/task").iterdir():
+                stack += [int(c) for c in (task / "children").read_text().split()]
+        except (OSError, ValueError):
+            continue
+    return total, largest
 
 
 def run(trucks: int, no_trips: bool) -> dict:
@@ -27,21 +49,22 @@ def run(trucks: int, no_trips: bool) -> dict:
         cmd = [str(exe), "fleet", "--trucks", str(trucks), "--out", str(out)]
         if no_trips:
             cmd.append("--no-trips")
-        # the child's peak RSS: ru_maxrss of RUSAGE_CHILDREN is the largest child's so far,
-        # so each size runs in a fresh intermediate process that reports its one child
-        probe = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
-                 "subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL, "
-                 "stderr=subprocess.DEVNULL); "
-                 "print(time.perf_counter() - t, "
-                 "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
-        p = subprocess.run([sys.executable, "-c", probe, *cmd], capture_output=True, text=True,
-                           check=True)
-        wall, rss_kb = p.stdout.split()
+        # the peak of the whole tree (dray and its pool) and the largest process's peak
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        tree = largest = 0
+        while proc.poll() is None:
+            now, hwm = _tree_memory_kb(proc.pid)
+            tree, largest = max(tree, now), max(largest, hwm)
+            time.sleep(0.1)
+        wall = time.perf_counter() - t0
+        if proc.returncode:
+            raise SystemExit(f"{' '.join(cmd)} failed with exit {proc.returncode}")
         s = json.loads((out / "summary.json").read_text())
         size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
-    return {"trucks": trucks, "trips": s["trips"], "wall_s": float(wall),
-            "trips_per_s": s["trips"] / float(wall), "peak_rss_mb": int(rss_kb) / 1024.0,
-            "output_mb": size / 1e6}
+    return {"trucks": trucks, "trips": s["trips"], "wall_s": wall,
+            "trips_per_s": s["trips"] / wall, "peak_rss_mb": largest / 1024.0,
+            "tree_rss_mb": tree / 1024.0, "output_mb": size / 1e6}
 
 
 def main() -> None:
@@ -52,11 +75,12 @@ def main() -> None:
     print(f"dray fleet, default options (Savannah, 60,000 mi/yr, electric), "
           f"{os.cpu_count()} cores{', --no-trips' if args.no_trips else ''}")
     print(f"{'trucks':>7} {'trips':>11} {'wall s':>8} {'trips/s':>9} {'peak RSS MB':>12} "
-          f"{'output MB':>10}")
+          f"{'all processes':>14} {'output MB':>10}")
     for n in args.trucks:
         r = run(n, args.no_trips)
         print(f"{r['trucks']:>7,} {r['trips']:>11,} {r['wall_s']:>8.1f} "
-              f"{r['trips_per_s']:>9,.0f} {r['peak_rss_mb']:>12,.0f} {r['output_mb']:>10,.1f}",
+              f"{r['trips_per_s']:>9,.0f} {r['peak_rss_mb']:>12,.0f} {r['tree_rss_mb']:>14,.0f} "
+              f"{r['output_mb']:>10,.1f}",
               flush=True)
 
 

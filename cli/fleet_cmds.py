@@ -54,6 +54,9 @@ def fleet_cmd(
     scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT "
                                                       "(runs the chunks of trucks on that "
                                                       "cluster).")] = None,
+    workers: Annotated[int | None, typer.Option(
+        help="Local processes predicting chunks of trucks side by side [default: "
+             "$DRAY_THREADS, else the CPUs dray may use].", show_default=False)] = None,
     strict: Annotated[bool, typer.Option(help="Refuse a truck file setting values the surrogate "
                                               "does not see, and trips outside the model's "
                                               "training ranges.")] = False,
@@ -71,6 +74,12 @@ def fleet_cmd(
         write_outputs,
     )
 
+    if workers is None:
+        from dray.physics.threads import threads
+
+        workers = threads()
+    if not 1 <= workers <= 256:
+        raise DrayUsageError(f"--workers {workers} is outside the valid range 1..256")
     if resume and out is None:
         raise DrayUsageError("--resume continues a run written to --out DIR; give its --out")
     if not resume and out is not None and out.exists() and (
@@ -102,7 +111,7 @@ def fleet_cmd(
         return run_fleet(spec, model=model, physics=physics, progress=progress, strict=strict,
                          trips_dir=trips_dir, keep_trips=False, sample=check,
                          scheduler=scheduler, state_dir=None if out is None else out / ".fleet",
-                         resume=resume)
+                         resume=resume, workers=workers)
 
     if sys.stderr.isatty():  # a bar over the chunks of trucks (or the simulated trips)
         from .progress import progress_bar

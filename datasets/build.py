@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -33,6 +32,7 @@ import pandas as pd
 from dray.physics.errors import BuildError, loads_json, shown
 from dray.physics.simulate import _driver
 from dray.physics.terminal import spread, with_visit
+from dray.physics.threads import die_with_parent
 from dray.physics.traffic import with_traffic
 from dray.physics.variants import scaled_truck
 from dray.physics.weather import Weather
@@ -492,27 +492,10 @@ def _write_routes(out: Path, spec: Spec, design: pd.DataFrame) -> None:
         _write_route(out / "routes", rs, str(d), obj)
 
 
-def _die_with_parent() -> None:
-    """Ask the kernel to kill this process when its parent dies (Linux PR_SET_PDEATHSIG): a
-    ``kill -9`` of ``dray dataset build`` must not leave its pool workers running."""
-    import ctypes
-    import sys
-
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):  # pragma: no cover - no prctl: the old behaviour
-        return
-    if os.getppid() == 1:  # the parent died before the request took effect
-        os._exit(1)
-
-
 def _worker_init(counter=None, powertrains: tuple[str, ...] = ()) -> None:  # pragma: no cover
     """One thread per worker; then the design's step loops, each worker starting at another
     powertrain (on a fresh machine the workers compile the loops side by side)."""
-    _die_with_parent()
+    die_with_parent()
     import numba
 
     numba.set_num_threads(1)

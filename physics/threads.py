@@ -6,12 +6,15 @@ surrogate models side by side (each fits on one thread) and the default worker c
 dataset build all use :func:`threads`: ``$DRAY_THREADS`` when it is set, else the CPUs this process may run on
 (its affinity mask, which container limits and ``taskset`` narrow). Processes that share
 a machine, such as the test suite's worker processes or the workers of a dataset build,
-set it to their share so that their threads do not compete for the same cores.
+set it to their share so that their threads do not compete for the same cores
+(:func:`one_thread_worker`: the training's and the fleet's pool processes).
 """
 
 from __future__ import annotations
 
 import os
+import signal
+import sys
 
 from .errors import DrayUsageError
 
@@ -41,3 +44,26 @@ def threads() -> int:
                              f"from 1 to 1024; unset it to use the {available_cpus()} CPUs "
                              f"this process may run on)")
     return n
+
+
+def die_with_parent() -> None:
+    """Ask the kernel to kill this process when its parent dies (Linux PR_SET_PDEATHSIG): a
+    ``kill -9`` of a dray command must not leave its pool workers running."""
+    import ctypes
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - no prctl: the old behaviour
+        return
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def one_thread_worker() -> None:  # pragma: no cover - runs in pool processes
+    """Initializer of a pool's processes that share the machine's CPUs: each computes on one
+    thread (``$DRAY_THREADS=1``) and dies with its parent."""
+    os.environ[ENV] = "1"
+    die_with_parent()

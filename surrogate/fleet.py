@@ -18,6 +18,7 @@ opportunity charge).  Electricity cost counts the charger's losses (``--charger-
 from __future__ import annotations
 
 import calendar
+import itertools
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -538,7 +539,8 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
               physics: bool = False, progress=None, strict: bool = False,
               trips_dir: str | Path | None = None, keep_trips: bool = True,
               sample: int = 0, sample_seed: int = 1, scheduler: str | None = None,
-              state_dir: str | Path | None = None, resume: bool = False):
+              state_dir: str | Path | None = None, resume: bool = False,
+              workers: int | None = None):
     """Itineraries -> energy per trip (the surrogate, or with ``physics`` the full simulator
     for every trip) -> monthly tables.  Returns a dict of frames.
 
@@ -553,7 +555,11 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     called after each chunk.  With ``state_dir`` each finished chunk's table, totals and
     sample are kept there (its ``manifest.json`` names the run and the chunks done), and
     ``resume`` continues a killed run from them: the chunks done are read back, the others
-    run (the same results as a run in one go).
+    run (the same results as a run in one go).  Without a scheduler the surrogate's chunks
+    run on ``workers`` processes side by side (default ``$DRAY_THREADS``, else the CPUs this
+    process may use; each predicts on one thread; at most one process per two chunks), in
+    this process with one worker, fewer than four chunks or ``physics`` (whose batches run
+    on threads): the same results either way.
 
     The surrogate's truck is checked as every surrogate answer's
     (:func:`dray.surrogate.predict.model_truck`): a truck file setting values the surrogate
@@ -620,8 +626,15 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
     todo = [t for t in tasks if t.index not in finished]
     try:
         if client is None:
-            for t in todo:
-                take(fleet_chunk(t, progress if physics else None))
+            from dray.physics.threads import threads
+
+            # a pool's start (each process loads the model and computes the year's day
+            # weather) pays from two chunks a process on
+            n = 1 if physics else min(threads() if workers is None else workers,
+                                      len(todo) // 2)
+            for r in (_pooled(todo, n) if n > 1 else
+                      (fleet_chunk(t, progress if physics else None) for t in todo)):
+                take(r)
         else:
             from distributed import as_completed
 
@@ -640,6 +653,31 @@ def run_fleet(spec: FleetSpec, model: str | Path | None = None, model_name: str 
             "trips": pd.concat([kept[k] for k in order], ignore_index=True) if keep_trips
             else None, "sample": sampled, "totals": total, "empty": empty,
             "by_truck": by_truck, "fleet": _fleet_table(by_truck), "warnings": notes}
+
+
+def _pooled(tasks: list[FleetChunk], workers: int):
+    """The chunks' results (:func:`fleet_chunk`) as they finish on a pool of ``workers``
+    processes, each on one thread; at most two chunks a worker in flight, so that finished
+    chunks do not pile up in memory while the caller writes them."""
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from dray.physics.threads import one_thread_worker
+
+    queue = iter(tasks)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                               initializer=one_thread_worker)
+    try:
+        running = {pool.submit(fleet_chunk, t) for t in itertools.islice(queue, 2 * workers)}
+        while running:
+            finished, running = wait(running, return_when=FIRST_COMPLETED)
+            for f in finished:
+                nxt = next(queue, None)
+                if nxt is not None:
+                    running.add(pool.submit(fleet_chunk, nxt))
+                yield f.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def check_against_physics(result: dict, n: int, seed: int = 1) -> pd.DataFrame:

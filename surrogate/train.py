@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from dray.physics.threads import ENV as THREADS_ENV
 from dray.physics.vocabulary import Truck
 
 from .export import conformal_interval, fit_envelope
@@ -272,13 +271,6 @@ def _fit_one(family: str, seed: int, quick: bool, data: tuple):
     return est, time.perf_counter() - t0
 
 
-def _fit_worker_init() -> None:  # pragma: no cover - runs in the pool's processes
-    os.environ[THREADS_ENV] = "1"
-    from dray.datasets.build import _die_with_parent
-
-    _die_with_parent()
-
-
 def fit_models(jobs: dict, seed: int, quick: bool) -> dict:
     """Fit each job's model: ``{(truck, family): (X_fit, y_fit, X_val, y_val)}`` ->
     ``{(truck, family): (estimator, seconds)}``.
@@ -289,7 +281,7 @@ def fit_models(jobs: dict, seed: int, quick: bool) -> dict:
     by side instead, on up to ``$DRAY_THREADS`` processes (default: the CPUs this process
     may use), the slowest (the MLPs) first; with one, in this process.
     """
-    from dray.physics.threads import threads
+    from dray.physics.threads import one_thread_worker, threads
 
     order = sorted(jobs, key=lambda k: k[1] != "mlp")
     workers = min(threads(), len(order))
@@ -299,7 +291,7 @@ def fit_models(jobs: dict, seed: int, quick: bool) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                             initializer=_fit_worker_init) as pool:
+                             initializer=one_thread_worker) as pool:
         futs = {k: pool.submit(_fit_one, k[1], seed, quick, jobs[k]) for k in order}
         return {k: f.result() for k, f in futs.items()}
 

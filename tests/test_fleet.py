@@ -183,6 +183,25 @@ def test_a_fleet_in_chunks_of_trucks_is_the_fleet_in_one(monkeypatch, tmp_path):
     pd.testing.assert_frame_equal(three[three.truck == 3].reset_index(drop=True), mine)
 
 
+@pytest.mark.slow
+def test_a_fleet_on_worker_processes_is_the_fleet_run_here(monkeypatch, tmp_path):
+    """The chunks on a pool of two processes (as ``dray fleet`` runs them on two CPUs): the
+    trips, tables, totals and sample of the run in this process, the parts in any order of
+    finishing."""
+    import dray.surrogate.fleet as fl
+
+    spec = FleetSpec(port="houston", trucks=5, annual_miles=30_000, seed=4, months=(1, 7))
+    monkeypatch.setattr(fl, "CHUNK_TRIPS", 1)  # five chunks, chosen here: workers get them
+    here = run_fleet(spec, trips_dir=tmp_path / "here", sample=40, workers=1)
+    pool = run_fleet(spec, trips_dir=tmp_path / "pool", sample=40, workers=2)
+    for k in ("trips", "by_truck", "fleet", "sample"):
+        pd.testing.assert_frame_equal(pool[k], here[k])
+    assert pool["totals"] == here["totals"] and here["totals"]["trips"] > 0
+    assert len(list((tmp_path / "pool").glob("part-*.parquet"))) == 5
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "pool"),
+                                  pd.read_parquet(tmp_path / "here"))
+
+
 def test_a_fleet_on_a_dask_cluster_is_the_fleet_run_here(monkeypatch, tmp_path):
     """The chunks of trucks run on a real local Dask scheduler and two workers (separate
     processes) and give the trips, tables, totals and sample of the run in this process."""
@@ -268,6 +287,7 @@ def test_fleet_cli_without_trips_writes_the_tables_only(tmp_path):
     (["--truck", "diesel", "--battery-kwh", "400"], "battery-electric trucks only"),
     (["--battery-kwh", "5000"], "battery size"),
     (["--scheduler", "localhost:8786"], "must be an address like tcp://HOST:PORT"),
+    (["--workers", "0"], "--workers 0 is outside the valid range 1..256"),
 ])
 def test_fleet_bad_input_is_one_line_error(args, match):
     r = run_dray("fleet", "--trucks", "1", *args) if "--trucks" not in args else \
