@@ -133,8 +133,14 @@ def _float32_thresholds(model, booster) -> None:
 
 
 class MLPRegressor:
-    def __init__(self, hidden: tuple[int, ...] = (128, 128, 64), lr: float = 2e-3,
-                 weight_decay: float = 1e-5, epochs: int = 600, batch_size: int = 256,
+    # batches of 512 at a rate of 3e-3 (issue 23): on the design with route families the
+    # hold-out MAPE / P95 of the electric MLP 1.18 / 3.53 % and of the diesel 1.22 / 3.45 %
+    # against 1.19 / 3.56 and 1.25 / 3.55 % of batches of 256 at 2e-3, fitted in 140 and
+    # 117 s against 155 and 165 s (fewer, larger steps: a step of 256 costs torch's
+    # per-operation overhead about as much as arithmetic); 1,024 at 4e-3 gave the electric
+    # MLP 1.20 / 3.52 % in about the time of 512
+    def __init__(self, hidden: tuple[int, ...] = (128, 128, 64), lr: float = 3e-3,
+                 weight_decay: float = 1e-5, epochs: int = 600, batch_size: int = 512,
                  patience: int = 60, seed: int = 0, n_members: int = 2):
         self.n_members = n_members
         self.hidden = hidden
