@@ -2,16 +2,16 @@
 straight legs with OSM tags, elevation every ~60 m with noise, no stop points; not made by
 dray's generators): both trucks, a cold and a hot day, a light and a heavy load.
 
-Issue 13 asks for each within 3 %.  Measured with the shipped models (session 19: three
-trained route families of 1,200 roads each, the long-wave climb feature, the interval
-calibrated per route family): 22 of the 24 within 3 %, mean |difference| 1.41 %, the
-simulator inside the 90 % interval on 21 of 24; the two outside 3 % are the 75 km climb at
-3 degC with the diesel truck, -3.76 % (6 t) and -3.68 % (18 t) (session 18: -3.71 / -3.91 %,
-mean 1.17 %, 22 of 24 inside the interval; the reference-truck models of session 17:
-largest 3.41 %, mean 1.2 %; the models before the router family: mean 3.1 %, largest
-6.7 %).  The test holds every trip to 3.5 %, the mean to 1.5 %, the interval to 20 of 24 and
-no range warnings; the climb is marked as an expected failure (strict: it fails the run
-once it passes, so the mark goes when the models reach the bound)."""
+Issue 13 asks for each within 3 %.  Measured with the shipped models (session of
+2026-12-18: the MLPs fitted in batches of 512): 22 of the 24 within 3 %, every one within
+3.11 %, mean |difference| 1.26 %, the simulator inside the 90 % interval on 21 of 24; the two
+beyond 3 % are diesel at 3 degC with 18 t, the 75 km climb -3.10 % and the rolling 45 km road
+-3.11 % (the climb with 6 t -2.96 %).  Before (session 19, batches of 256): 22 of 24 within
+3 %, mean 1.41 %, the climb at 3 degC with the diesel truck -3.76 % (6 t) and -3.68 % (18 t),
+then marked as an expected failure (session 18: -3.71 / -3.91 %, mean 1.17 %; the
+reference-truck models of session 17: largest 3.41 %, mean 1.2 %; the models before the
+router family: mean 3.1 %, largest 6.7 %).  The test holds every trip to 3.5 %, the mean to
+1.5 %, the interval to 20 of 24 and no range warnings."""
 
 from __future__ import annotations
 
@@ -30,15 +30,8 @@ CASES = [(t, temp, payload) for t in ("electric", "diesel") for temp in ("3", "3
          for payload in ("6000", "18000")]
 
 
-KNOWN_SHORT = pytest.mark.xfail(
-    strict=True, reason="a known gap (issue 13's closing note): the diesel model under-predicts "
-                        "the 75 km climb at 3 degC by 3.8 % (6 t) and 3.7 % (18 t)")
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("route", [pytest.param(r, marks=KNOWN_SHORT)
-                                   if r.stem == "climb_to_plateau_75km" else r
-                                   for r in ROUTES], ids=lambda p: p.stem)
+@pytest.mark.parametrize("route", ROUTES, ids=lambda p: p.stem)
 def test_predict_agrees_with_the_simulator_on_router_routes(route):
     diffs, far = [], []
     for truck, temp, payload in CASES:
