@@ -3,8 +3,9 @@
 The simulator's batches (spans of trips on Python threads; the compiled loop releases the
 GIL), big ONNX prediction batches (slices side by side), the processes that fit the
 surrogate models side by side (each fits on one thread) and the default worker count of a
-dataset build all use :func:`threads`: ``$DRAY_THREADS`` when it is set, else the CPUs this process may run on
-(its affinity mask, which container limits and ``taskset`` narrow). Processes that share
+dataset build and of a fleet run all use :func:`threads`: ``$DRAY_THREADS`` when it is
+set, else the CPUs this process may run on (its affinity mask, which container limits and
+``taskset`` narrow). Processes that share
 a machine, such as the test suite's worker processes or the workers of a dataset build,
 set it to their share so that their threads do not compete for the same cores
 (:func:`one_thread_worker`: the training's and the fleet's pool processes).
