@@ -241,13 +241,15 @@ def fit_envelope(X_fit, X_cal, names: list[str]) -> dict:
             "threshold_d2": float(np.quantile(d2, ENVELOPE_QUANTILE))}
 
 
-def envelope_widening(env: Envelope | None, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def envelope_widening(env: Envelope | None, m: np.ndarray,
+                      d2: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(factor >= 1 on the interval's relative bounds, squared distance) per row: 1 inside the
-    envelope, distance / threshold distance outside (errors grow with the extrapolation)."""
+    envelope, distance / threshold distance outside (errors grow with the extrapolation);
+    ``d2``: the rows' squared distances when computed already."""
     n = np.atleast_2d(m).shape[0]
     if env is None:
         return np.ones(n), np.zeros(n)
-    d2 = env.d2(m)
+    d2 = env.d2(m) if d2 is None else d2
     return np.sqrt(np.maximum(d2 / env.threshold_d2, 1.0)), d2
 
 
@@ -337,7 +339,8 @@ class Predictor:
     def predict_arrays(self, X: pd.DataFrame | dict, strict: bool = False) -> dict:
         """As :meth:`predict`, as a dict of columns (no pandas), with each trip's warnings."""
         res = self.predict_energy(X, strict)
-        warn = self.row_range_warnings(X)
+        warn = (self.row_range_warnings(X) if not res["in_range"].all()
+                else [[] for _ in range(res["in_range"].size)])
         env = self.envelope
         res["warnings"] = [w + [env.message(d2)] if out else w for w, out, d2 in zip(
             warn, ~res["in_envelope"], res["envelope_d2"], strict=True)]
@@ -375,12 +378,8 @@ class Predictor:
         """(relative low, relative high, envelope widening factor, squared envelope distance)
         per trip: the stratum's bounds times the factor."""
         lo, hi = interval_bounds(self.card["interval"], X)
-        env = self.envelope
-        if env is None:
-            factor, d2 = np.ones(lo.size), np.zeros(lo.size)
-        else:
-            d2 = _sliced(env.d2, self._matrix64(X))
-            factor = np.sqrt(np.maximum(d2 / env.threshold_d2, 1.0))
+        env, m = self.envelope, self._matrix64(X)
+        factor, d2 = envelope_widening(env, m, None if env is None else _sliced(env.d2, m))
         return lo * factor, hi * factor, factor, d2
 
     def interval_rel(self, X) -> tuple[np.ndarray, np.ndarray, list[str]]:
